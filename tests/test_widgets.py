@@ -1,0 +1,217 @@
+"""GainPanel's blitting against full draws, steady_ylim, and time_moves."""
+
+import io
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from armlib.widgets import GainPanel, log_slider, slider, steady_ylim  # noqa: E402
+
+T = np.linspace(0.0, 10.0, 301)
+
+
+def pixels(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+
+def make_figure():
+    """Two axes like the chapters' panels: a log error plot and estimates with a legend and a title."""
+    fig, (ax_e, ax_a) = plt.subplots(1, 2, figsize=(8, 3))
+    err, = ax_e.semilogy(T, np.exp(-T) + 1e-16)
+    ax_e.set_ylim(1e-9, 1.0)
+    ax_e.grid(True)
+    est = [ax_a.plot(T, np.sin(T), label=f"a{j}")[0] for j in range(3)]
+    mark = ax_a.axhline(0.5, color="k", ls="--")
+    ax_a.legend(loc="upper right")
+    title = fig.suptitle("")
+    state = {"mark": 0.5}
+
+    def redraw(k, c=0.5):
+        err.set_data(T, np.exp(-k * T) + 1e-16)
+        for j, ln in enumerate(est):
+            ln.set_data(T, k * np.sin((j + 1) * T / 3))
+        if c != state["mark"]:           # a static-looking artist that changes only sometimes
+            mark.set_ydata([c, c])
+            state["mark"] = c
+        steady_ylim(ax_a)
+        title.set_text(f"k = {k:.2f}")
+
+    return fig, redraw
+
+
+def new_panel(blit=True, k=1.0):
+    fig, redraw = make_figure()
+    return GainPanel(fig, redraw, blit=blit, k=slider(k, 0.5, 3.0, 0.01), c=slider(0.5, -2.0, 2.0, 0.1))
+
+
+@pytest.fixture
+def panel():
+    p = new_panel()
+    yield p
+    plt.close(p.fig)
+
+
+def test_one_step_moves_are_blitted_and_match_a_full_draw(panel):
+    for v in (1.01, 1.02, 1.03):
+        panel.sliders["k"].value = v
+        assert not panel.last_full_draw
+        blitted = pixels(panel.image.value)
+        panel.invalidate()
+        panel.update()
+        assert panel.last_full_draw
+        assert np.array_equal(blitted, pixels(panel.image.value))
+
+
+def test_blitted_picture_shows_the_new_state(panel):
+    before = pixels(panel.image.value)
+    panel.sliders["k"].value = 1.05
+    after = pixels(panel.image.value)
+    assert not panel.last_full_draw
+    assert (before != after).any(axis=-1).mean() > 0.005        # the lines and the title moved
+    # against savefig of the same state: equal except where lines cross grid, ticks and the legend
+    buf = io.BytesIO()
+    panel.fig.savefig(buf, format="png", dpi=panel.dpi)
+    ref = pixels(buf.getvalue())
+    assert ref.shape == after.shape
+    assert (ref != after).any(axis=-1).mean() < 0.03
+
+
+def test_rescaled_axis_draws_the_whole_figure(panel):
+    ylim = panel.fig.axes[1].get_ylim()
+    panel.sliders["k"].value = 2.9                               # estimates leave the axis
+    assert panel.fig.axes[1].get_ylim() != ylim
+    assert panel.last_full_draw
+    drawn = pixels(panel.image.value)
+    fresh = new_panel(k=2.9)
+    try:
+        assert fresh.fig.axes[1].get_ylim() == panel.fig.axes[1].get_ylim()
+        # same picture as a new panel in the same state, apart from the mark line, which the moved
+        # panel also draws over its background (both panels at c = 0.5: same pixels)
+        assert np.array_equal(drawn, pixels(fresh.image.value))
+    finally:
+        plt.close(fresh.fig)
+
+
+def test_a_newly_changed_artist_is_redrawn(panel):
+    panel.sliders["k"].value = 1.01
+    n = panel.full_draws
+    panel.sliders["c"].value = -0.3                              # the dashed line moves for the first time
+    assert panel.last_full_draw and panel.full_draws == n + 1
+    moved = pixels(panel.image.value)
+    panel.sliders["c"].value = -0.2                              # now it is known: blitted
+    assert not panel.last_full_draw
+    panel.invalidate()
+    panel.sliders["c"].value = -0.3
+    assert panel.last_full_draw
+    assert np.array_equal(moved, pixels(panel.image.value))
+
+
+def test_without_blit_every_move_draws_in_full():
+    p = new_panel(blit=False)
+    try:
+        n = p.full_draws
+        for v in (1.01, 1.02):
+            p.sliders["k"].value = v
+            assert p.last_full_draw
+        assert p.full_draws == n + 2
+    finally:
+        plt.close(p.fig)
+
+
+def test_panel_restores_canvas_and_dpi(panel):
+    canvas, dpi = panel.fig.canvas, panel.fig.dpi
+    panel.sliders["k"].value = 1.2
+    assert panel.fig.canvas is canvas and panel.fig.dpi == dpi
+    w, h = panel.fig.get_size_inches() * panel.dpi
+    assert pixels(panel.image.value).shape[:2] == (round(h), round(w))
+
+
+def test_failing_redraw_is_reported_not_raised():
+    fig, ax = plt.subplots()
+    line, = ax.plot([0, 1], [0, 1])
+
+    def redraw(k):
+        if k > 2:
+            raise ValueError("k too large for this test")
+        line.set_ydata([0, k])
+
+    p = GainPanel(fig, redraw, k=slider(1.0, 0.0, 3.0, 0.5))
+    try:
+        p.sliders["k"].value = 2.5
+        assert "ValueError: k too large" in p.status.value
+        p.sliders["k"].value = 1.5
+        assert p.status.value == ""
+    finally:
+        plt.close(fig)
+
+
+def test_time_moves_counts_and_restores(panel):
+    res = panel.time_moves([("k", 1.01), ("k", 1.02), ("k", 2.9)])
+    assert res["moves"] == 3 and res["blits"] == 2 and res["full_draws"] == 1
+    assert [r["full_draw"] for r in res["records"]] == [False, False, True]
+    assert res["median_ms"] > 0 and res["blit_ms"] > 0 and res["full_ms"] > 0 and not res["errors"]
+    assert panel.values() == {"k": 1.0, "c": 0.5}
+
+
+def test_time_moves_rejects_bad_moves(panel):
+    with pytest.raises(ValueError, match="names slider 'K'"):
+        panel.time_moves([("K", 1.5)])
+    with pytest.raises(ValueError, match="leaves the slider at 1.0"):
+        panel.time_moves([("k", 1.0)])
+    with pytest.raises(ValueError, match="at least one move"):
+        panel.time_moves([])
+
+
+def test_panel_rejects_bad_arguments():
+    fig, _ = plt.subplots()
+    try:
+        with pytest.raises(ValueError, match="at least one slider"):
+            GainPanel(fig, lambda: None)
+        with pytest.raises(ValueError, match="redraw must be callable"):
+            GainPanel(fig, None, k=slider(1.0, 0.0, 2.0))
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="0 < min < max"):
+        log_slider(1.0, 0.0, 10.0)
+
+
+def test_steady_ylim_hysteresis_and_errors():
+    fig, ax = plt.subplots()
+    line, = ax.plot([0, 1], [-0.3, 0.9])
+    ax.set_ylim(-5.0, 5.0)
+    assert steady_ylim(ax) and ax.get_ylim() == (-0.5, 1.0)
+    line.set_ydata([-0.2, 0.5])                 # fits and fills 0.7 / 1.5 >= 0.4: kept
+    assert not steady_ylim(ax)
+    line.set_ydata([-0.2, 1.3])                 # leaves the axis
+    assert steady_ylim(ax) and ax.get_ylim()[1] >= 1.3
+    line.set_ydata([2.0, 2.0])                  # flat data still gets a non-empty range around it
+    assert steady_ylim(ax)
+    lo, hi = ax.get_ylim()
+    assert lo < 2.0 < hi
+    with pytest.raises(ValueError, match="fill must lie in"):
+        steady_ylim(ax, fill=1.5)
+    ax.set_yscale("log")
+    with pytest.raises(ValueError, match="linear y-axis"):
+        steady_ylim(ax)
+    plt.close(fig)
+
+
+def test_transparent_figure_keeps_its_alpha_channel():
+    fig, ax = plt.subplots()
+    fig.patch.set_alpha(0.0)
+    line, = ax.plot([0, 1], [0, 1])
+    p = GainPanel(fig, lambda k: line.set_ydata([0, k]), k=slider(1.0, 0.0, 2.0, 0.5))
+    try:
+        assert Image.open(io.BytesIO(p.image.value)).mode == "RGBA"
+    finally:
+        plt.close(fig)
+    q = new_panel()
+    try:
+        assert Image.open(io.BytesIO(q.image.value)).mode == "RGB"
+    finally:
+        plt.close(q.fig)
