@@ -13,10 +13,12 @@ Cases "slider-pN": each chapter's gain-slider panel (the cell tagged
 The chapter is executed with nbclient up to that cell, in a kernel with no
 browser attached; then, in that kernel, the panel's first slider is moved 10
 times the way ArrowRight moves it (one step each), and the time from setting
-the value to the new PNG in the panel's image is taken. ``median_ms`` is the
-median; ``redraw_ms`` (simulation and artist updates) and ``png_ms`` (figure
-to PNG) split it, and ``cpu_ms`` is the kernel's CPU time per move (what the
-wall time would be on an otherwise idle machine). Target: ``median_ms`` <= 100.
+the value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
+``median_ms`` is the median; ``redraw_ms`` (simulation and artist updates)
+and ``png_ms`` (figure to PNG) split it, ``cpu_ms`` is the kernel's CPU time
+per move (what the wall time would be on an otherwise idle machine), and
+``full_draws`` counts the moves that drew the whole figure instead of
+blitting (an axis changed its limits). Target: ``median_ms`` <= 100.
 
 Prints one JSON line per case.
 """
@@ -142,7 +144,7 @@ SLIDER_MOVES, SLIDER_TARGET_MS = 10, 100.0
 # runs in the chapter's kernel once the panel cell has run; prints one JSON object
 _SLIDER_PROBE = """
 def _armlib_slider_probe(panel, moves):
-    import json, math, statistics, time
+    import json, math
     name, s = next(iter(panel.sliders.items()))
     v0, lo, hi, step = s.value, s.min, s.max, s.step
     log = type(s).__name__ == "FloatLogSlider"
@@ -152,18 +154,9 @@ def _armlib_slider_probe(panel, moves):
             return 10 ** (e if e <= hi else math.log10(v0) - k * step)
         v = v0 + k * step
         return v if v <= hi else v0 - k * step
-    total, cpu, redraw, png = [], [], [], []
-    for k in range(1, moves + 1):
-        t0, c0 = time.perf_counter(), time.process_time()
-        s.value = nth(k)
-        total.append((time.perf_counter() - t0) * 1e3)
-        cpu.append((time.process_time() - c0) * 1e3)
-        redraw.append(panel.last_redraw_ms)
-        png.append(panel.last_png_ms)
-    s.value = v0
-    med = statistics.median
-    print(json.dumps({"slider": name, "median_ms": med(total), "redraw_ms": med(redraw),
-                      "png_ms": med(png), "cpu_ms": med(cpu), "max_ms": max(total), "moves": moves}))
+    res = panel.time_moves([(name, nth(k)) for k in range(1, moves + 1)])
+    keep = ("median_ms", "redraw_ms", "png_ms", "cpu_ms", "max_ms", "full_draws", "moves")
+    print(json.dumps({"slider": name, **{key: res[key] for key in keep}, "errors": len(res["errors"])}))
 _armlib_slider_probe(panel, %d)
 """
 
