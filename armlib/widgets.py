@@ -106,19 +106,24 @@ def _leaves(fig):
 
 
 def _static_key(fig, leaves):
-    """Everything a kept background picture depends on besides the leaf artists' own contents."""
-    key = [tuple(fig.get_size_inches()), fig.dpi, tuple(id(a) for a in leaves if a.get_visible())]
+    """Everything a kept background picture depends on besides the leaf artists' own contents.
+
+    Artists, locators, formatters and legends enter as the objects themselves
+    (compared by identity, and kept alive by the key, so a new object can never
+    pass for an old one that happened to live at the same address).
+    """
+    key = [tuple(fig.get_size_inches()), fig.dpi, tuple(a for a in leaves if a.get_visible())]
     for ax in fig.axes:
         axes_key = [ax.get_visible(), ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(),
                     ax.get_xscale(), ax.get_yscale(), ax.get_xlabel(), ax.get_ylabel(),
                     ax.get_title("left"), ax.get_title(), ax.get_title("right")]
         for axis in (ax.xaxis, ax.yaxis):
-            axes_key += [id(axis.get_major_locator()), id(axis.get_minor_locator()),
-                         id(axis.get_major_formatter()), id(axis.get_minor_formatter())]
+            axes_key += [axis.get_major_locator(), axis.get_minor_locator(),
+                         axis.get_major_formatter(), axis.get_minor_formatter()]
         leg = ax.get_legend()
-        axes_key.append(None if leg is None else (id(leg), tuple(t.get_text() for t in leg.get_texts())))
+        axes_key.append(None if leg is None else (leg, tuple(t.get_text() for t in leg.get_texts())))
         key.append(tuple(axes_key))
-    key.append(tuple((id(leg), tuple(t.get_text() for t in leg.get_texts())) for leg in fig.legends))
+    key.append(tuple((leg, tuple(t.get_text() for t in leg.get_texts())) for leg in fig.legends))
     return tuple(key)
 
 
@@ -307,7 +312,7 @@ class GainPanel:
         leaves = list(_leaves(fig))
         changed = [a for a in leaves if a.stale and a.get_visible()]
         key = _static_key(fig, leaves)
-        known = {id(a) for a in self._dynamic}
+        known = {id(a) for a in self._dynamic}          # the list keeps them alive: ids stay theirs
         if self.blit and self._bg is not None and key == self._bg_key and all(id(a) in known for a in changed):
             agg.restore_region(self._bg)
             self._draw_dynamic(agg)

@@ -215,3 +215,22 @@ def test_transparent_figure_keeps_its_alpha_channel():
         assert Image.open(io.BytesIO(q.image.value)).mode == "RGB"
     finally:
         plt.close(q.fig)
+
+
+def test_new_ticks_each_move_are_drawn(panel):
+    # a redraw that replaces the locator (set_yticks) must not be blitted over the old ticks
+    ax = panel.fig.axes[1]
+    inner = panel.redraw_fn
+
+    def redraw(k, c=0.5):
+        inner(k, c)
+        ax.set_yticks([-k, 0.0, k])
+
+    panel.redraw_fn = redraw
+    for v in (1.1, 1.2):
+        panel.sliders["k"].value = v
+        assert panel.last_full_draw
+        drawn = pixels(panel.image.value)
+        panel.invalidate()
+        panel.update()
+        assert np.array_equal(drawn, pixels(panel.image.value))
