@@ -30,13 +30,18 @@ def _lambdify(args, expr):
     return sp.lambdify(args, expr, modules="math", cse=True)
 
 
+def _parameter_symbols(k) -> list:
+    """The arm's parameter symbols in the order of ``PlanarArm._par``: l, lc, m, I, gravity."""
+    return [*k.l, *k.lc, *k.m, *k.I, k.gravity]
+
+
 @lru_cache(maxsize=None)
 def _numeric(n: int):
     """Generated numeric functions for an n-link arm (built once per n)."""
     d = symbolic.planar_dynamics(n)
     k = d.kin
     qs, dqs = list(k.q), list(k.dq)
-    par = list(k.l) + list(k.lc) + list(k.m) + list(k.I) + [k.gravity]
+    par = _parameter_symbols(k)
     bias = d.C * k.dq + d.g
     return {
         "position": {j: _lambdify(qs + list(k.l), k.position[j]) for j in range(1, n + 1)},
@@ -80,7 +85,7 @@ class PlanarArm:
         self.gravity = positive_scalar("gravity", gravity, allow_zero=True)
         self.D = np.zeros((n, n)) if D is None else spd_matrix("D", D, n, allow_semidefinite=True)
         self._damped = bool(np.any(self.D))
-        self._par = (*self.l, *self.lc, *self.m, *self.I, self.gravity)
+        self._par = (*self.l, *self.lc, *self.m, *self.I, self.gravity)  # as _parameter_symbols
         self._fn = _numeric(n)
         self._spec = None  # parameter-specialised H and bias, built by forward()
 
@@ -168,7 +173,7 @@ def _symbolic_forward(n):
     D = sp.Matrix(n, n, sp.symbols(f"D1:{n * n + 1}", real=True))
     rhs = tau - d.C * k.dq - D * k.dq - d.g
     ddq = d.H.LUsolve(rhs)
-    par = (*k.l, *k.lc, *k.m, *k.I, k.gravity, *D)
+    par = (*_parameter_symbols(k), *D)
     return ddq, (list(k.q), list(k.dq), list(tau)), par
 
 
@@ -177,8 +182,7 @@ def _specialised(n: int, par: tuple):
     """H(q) and C(q, q') q' + g(q) as code with the parameter values folded in."""
     d = symbolic.planar_dynamics(n)
     k = d.kin
-    syms = (*k.l, *k.lc, *k.m, *k.I, k.gravity)
-    vals = {s_: sp.Float(v) for s_, v in zip(syms, par)}
+    vals = {s_: sp.Float(v) for s_, v in zip(_parameter_symbols(k), par)}
     H = d.H.xreplace(vals)
     bias = (d.C * k.dq + d.g).xreplace(vals)
     return (_lambdify(list(k.q), H), _lambdify(list(k.q) + list(k.dq), list(bias)))
