@@ -115,8 +115,6 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     reached = [0.0]  # the latest time the solver asked about, for the error message
 
     def generic(t, x):
-        if t > reached[0]:
-            reached[0] = t
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
         tau, dz = controller(t, q, dq, z, ref_at(t))
         if disturbance is not None:
@@ -129,14 +127,12 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
     if loop is not None:
         _check_fused(loop, generic, x0, t_final)
-        f_loop = loop.rhs
+    f = loop.rhs if loop is not None else generic
 
-        def rhs(t, x):
-            if t > reached[0]:
-                reached[0] = t
-            return f_loop(t, x)
-    else:
-        rhs = generic
+    def rhs(t, x):
+        if t > reached[0]:
+            reached[0] = t
+        return f(t, x)
 
     with np.errstate(over="raise", invalid="raise"):
         try:
@@ -168,7 +164,6 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
                      ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
 
 
-
 def _odeint(rhs, x0, t_eval, t_final, rtol, atol, max_step, reached):
     """LSODA in compiled code; (t, X, nfev) on t_eval, or SimulationError."""
     grid = t_eval if t_eval[0] == 0.0 else np.concatenate(([0.0], t_eval))
@@ -190,5 +185,3 @@ def _check_fused(loop, generic, x0, t_final):
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
             raise RuntimeError(f"armlib.fast: fused right-hand side disagrees with the generic loop "
                                f"at t = {t}: {a} vs {b}")
-
-
