@@ -97,7 +97,7 @@ def _straightforward(m1=1.0, m2=1.0, l1=1.0, lc1=0.5, lc2=0.5, I1=0.1, I2=0.1, g
         assert sol.status == 0, sol.message
         return sol.y[:2].T
 
-    return run, f
+    return run
 
 
 def _armlib_case():
@@ -119,7 +119,7 @@ def _timed(fn):
 
 
 def p2_case() -> dict:
-    ref_run, _ = _straightforward()
+    ref_run = _straightforward()
     arm_run = _armlib_case()
     compile_ms, _ = _timed(arm_run)  # first call generates the fused code
     tight = arm_run(method="DOP853", rtol=1e-11, atol=1e-12, fused=False).q
