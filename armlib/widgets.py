@@ -341,13 +341,13 @@ class GainPanel:
                 a.set_animated(False)
         renderer = agg.get_renderer()
         self._bg = agg.copy_from_bbox(fig.bbox)
-        self._bg_key = _static_key(fig, list(_leaves(fig)))   # after the draw: a layout engine may move axes
+        self._bg_key = _static_key(fig, leaves)   # after the draw: a layout engine may move axes
         # a legend stays above the lines of its axes: its pixels (box and what lies under it) are
         # pasted back after them, so it is never drawn again (legends are most of a blit's cost)
-        legends = {id(ax.get_legend()): ax.get_legend() for ax in (a.axes for a in self._dynamic) if ax is not None
-                   and ax.get_legend() is not None and ax.get_legend().get_visible()}
+        owners = {a.axes for a in self._dynamic}
+        legends = [ax.get_legend() for ax in fig.axes if ax in owners and ax.get_legend() is not None]
         self._legend_pixels = [agg.copy_from_bbox(leg.get_window_extent(renderer).padded(1))
-                               for leg in legends.values()]
+                               for leg in legends if leg.get_visible()]
         self._draw_dynamic(agg)
 
     def _draw_dynamic(self, agg):
