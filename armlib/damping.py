@@ -27,6 +27,12 @@ __all__ = ["damping_regressor", "DampedModel"]
 KINDS = ("symmetric", "diagonal")
 
 
+def _free_entries(n: int, kind: str) -> list[tuple[int, int]]:
+    """The (i, j) of D's free entries, in the order of the parameters d: the upper triangle
+    row by row (``"symmetric"``) or the diagonal (``"diagonal"``)."""
+    return [(i, j) for i in range(n) for j in range(i, n if kind == "symmetric" else i + 1)]
+
+
 @lru_cache(maxsize=None)
 def damping_regressor(n: int, kind: str = "symmetric"):
     """``(Y_D, d, D, dqr)``: the n x p damping columns, their parameters, D and q'_r.
@@ -43,11 +49,10 @@ def damping_regressor(n: int, kind: str = "symmetric"):
     dqr = sp.Matrix(sp.symbols(f"dqr1:{n + 1}", real=True))
     D = sp.zeros(n, n)
     d = []
-    for i in range(n):
-        for j in range(i, n if kind == "symmetric" else i + 1):
-            sym = sp.Symbol(f"d{i + 1}{j + 1}", real=True)
-            d.append(sym)
-            D[i, j] = D[j, i] = sym
+    for i, j in _free_entries(n, kind):
+        sym = sp.Symbol(f"d{i + 1}{j + 1}", real=True)
+        d.append(sym)
+        D[i, j] = D[j, i] = sym
     d = sp.Matrix(d)
     Y_D = (D * dqr).jacobian(d)
     if Y_D.free_symbols & set(d) or (Y_D * d - D * dqr).expand() != sp.zeros(n, 1):
@@ -89,7 +94,7 @@ class DampedModel:
         D = np.zeros((n, n)) if D is None else spd_matrix("D", D, n, allow_semidefinite=True)
         if self.kind == "diagonal" and np.any(D[~np.eye(n, dtype=bool)]):
             raise ValueError(f"a diagonal damping model cannot represent D =\n{D}")
-        d = np.array([D[i, j] for i in range(n) for j in range(i, n if self.kind == "symmetric" else i + 1)])
+        d = np.array([D[i, j] for i, j in _free_entries(n, self.kind)])
         return np.concatenate((np.asarray(self.base.a, dtype=float), d))
 
     @property
