@@ -24,6 +24,7 @@ import numpy as np
 import sympy as sp
 
 from .projection import _project
+from .symbolic import matrix_symbols
 from .trajectory import t as t_sym
 
 __all__ = ["compile_closed_loop", "FusedLoop"]
@@ -53,9 +54,14 @@ class FusedLoop:
         return np.column_stack([np.broadcast_to(np.asarray(c, float), times.shape) for c in cols])
 
 
-def _matrix_symbols(name, shape):
-    r, c = shape
-    return sp.Matrix(r, c, sp.symbols(f"{name}_0:{r * c}", real=True))
+def _extra(controller, a_hat, gains, plant_par) -> list:
+    """The fused code's arguments after (t, state), in one order for symbols and for values:
+    a^ when it is a constant (not adapting), each gain's entries row by row, the plant's parameters."""
+    out = [] if controller.adapt else list(a_hat)
+    for name in controller.gain_names:
+        out.extend(gains[name])
+    out.extend(plant_par)
+    return out
 
 
 def _build(plant, controller, reference):
@@ -65,8 +71,7 @@ def _build(plant, controller, reference):
     p = model.n_params
     q, dq = sp.Matrix(qs), sp.Matrix(dqs)
     a = sp.Matrix(sp.symbols(f"ahat_0:{p}", real=True))
-    G = {name: _matrix_symbols(name, getattr(controller, name).shape) for name in controller.gain_names}
-    extra_model = tuple(getattr(model, "symbolic_parameters", lambda: ((), ()))()[0])
+    G = {name: matrix_symbols(name, *getattr(controller, name).shape) for name in controller.gain_names}
 
     def regressor(q_, dq_, dqr_, ddqr_):
         sub = dict(zip(yq, q_))
@@ -80,11 +85,7 @@ def _build(plant, controller, reference):
     ddq = fwd_expr.xreplace(dict(zip(taus, tau)))
     state = [*qs, *dqs, *(a if controller.adapt else [])]
     args = [t_sym, *state]
-    extra_syms = [*(() if controller.adapt else a)]
-    for name in controller.gain_names:
-        extra_syms.extend(G[name])
-    extra_syms.extend(plant_par)
-    extra_syms.extend(extra_model)
+    extra_syms = _extra(controller, a, G, plant_par)
     rhs = [*dq, *ddq, *(da if controller.adapt else [])]
     return args, extra_syms, rhs, list(tau)
 
@@ -130,11 +131,8 @@ def compile_closed_loop(plant, controller, reference):
     built = _CACHE[key]
     if built is None:
         return None
-    extra = [] if controller.adapt else list(controller.a_hat0)
-    for name in controller.gain_names:
-        extra.extend(np.asarray(getattr(controller, name), float).ravel().tolist())
-    extra.extend(float(v) for v in fwd[3])
-    extra.extend(float(v) for v in getattr(model, "symbolic_parameters", lambda: ((), ()))()[1])
+    gains = {name: np.asarray(getattr(controller, name), float).ravel() for name in controller.gain_names}
+    extra = [float(v) for v in _extra(controller, controller.a_hat0, gains, fwd[3])]
     mask = tuple(v == 0.0 for v in extra)
     if (key, mask) not in _CACHE:
         _CACHE[key, mask] = _generate(built, mask)

@@ -31,7 +31,54 @@ __all__ = [
     "two_link_regressor",
     "pendulum_regressor",
     "linear_regressor",
+    "vector_symbols",
+    "matrix_symbols",
 ]
+
+
+def _check_size(name: str, value) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return value
+
+
+def vector_symbols(name: str, n: int) -> sp.Matrix:
+    """An n x 1 column of real symbols name1, ..., name<n>: a generic vector for an identity.
+
+    >>> vector_symbols("q", 2).T
+    Matrix([[q1, q2]])
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    return sp.Matrix(sp.symbols(f"{name}1:{_check_size('n', n) + 1}", real=True))
+
+
+def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: bool = False) -> sp.Matrix:
+    """A rows x cols matrix of real symbols name_ij (1-based, as the book writes entries).
+
+    ``cols`` defaults to ``rows``. ``symmetric=True`` (square only) names the
+    entries with i <= j and mirrors them. From 10 rows or columns on the
+    indices are separated (``name_1,11``), so no two entries share a name.
+
+    >>> matrix_symbols("K", 2, symmetric=True)
+    Matrix([
+    [K_11, K_12],
+    [K_12, K_22]])
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    rows = _check_size("rows", rows)
+    cols = rows if cols is None else _check_size("cols", cols)
+    if symmetric and rows != cols:
+        raise ValueError(f"a symmetric matrix must be square, got {rows} x {cols}")
+    sep = "," if max(rows, cols) >= 10 else ""
+
+    def entry(i, j):
+        if symmetric:
+            i, j = min(i, j), max(i, j)
+        return sp.Symbol(f"{name}_{i + 1}{sep}{j + 1}", real=True)
+
+    return sp.Matrix(rows, cols, entry)
 
 
 @dataclass(frozen=True)

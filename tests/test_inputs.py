@@ -5,6 +5,7 @@ import pytest
 
 from armlib import (AdaptivePD, AdaptiveTracking, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
                     Trajectory, simulate)
+from armlib.symbolic import matrix_symbols, vector_symbols
 
 GOOD = dict(l=[1, 1], m=[1, 1], lc=[0.5, 0.5], I=[0.1, 0.1])
 
@@ -108,3 +109,22 @@ def test_solver_failure_is_an_error_with_time_and_message():
     assert 0.0 < err.t_reached < 10.0
     assert f"{err.t_reached:.6g}" in str(err) and "of 10 s" in str(err)
     assert err.solver_message
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: matrix_symbols("K", 0), "rows"), (lambda: matrix_symbols("K", 2, 2.0), "cols"),
+    (lambda: matrix_symbols("K", 2, 3, symmetric=True), "square"), (lambda: matrix_symbols("", 2), "name"),
+    (lambda: vector_symbols("q", True), "n must"), (lambda: vector_symbols(3, 2), "name"),
+])
+def test_symbol_helpers_reject_bad_arguments(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_matrix_symbols_never_reuse_a_name():
+    for rows, cols, sym in ((3, 4, False), (4, 4, True), (12, 12, False), (11, 11, True)):
+        M = matrix_symbols("A", rows, cols, symmetric=sym)
+        assert M.shape == (rows, cols)
+        distinct = len(M.free_symbols)
+        assert distinct == (rows * (rows + 1) // 2 if sym else rows * cols)
+        assert M == M.T or not sym
