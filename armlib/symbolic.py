@@ -50,7 +50,8 @@ def vector_symbols(name: str, n: int) -> sp.Matrix:
     """
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
-    return sp.Matrix(sp.symbols(f"{name}1:{_check_size('n', n) + 1}", real=True))
+    # named one by one: sympy's range syntax would read "x21:3" (name "x2") as the empty range 21..2
+    return sp.Matrix([sp.Symbol(f"{name}{i + 1}", real=True) for i in range(_check_size("n", n))])
 
 
 def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: bool = False) -> sp.Matrix:

@@ -128,3 +128,8 @@ def test_matrix_symbols_never_reuse_a_name():
         distinct = len(M.free_symbols)
         assert distinct == (rows * (rows + 1) // 2 if sym else rows * cols)
         assert M == M.T or not sym
+
+
+def test_vector_symbols_of_a_name_ending_in_a_digit():
+    v = vector_symbols("x2", 2)
+    assert v.shape == (2, 1) and [str(e) for e in v] == ["x21", "x22"]
