@@ -133,3 +133,14 @@ def test_matrix_symbols_never_reuse_a_name():
 def test_vector_symbols_of_a_name_ending_in_a_digit():
     v = vector_symbols("x2", 2)
     assert v.shape == (2, 1) and [str(e) for e in v] == ["x21", "x22"]
+
+
+@pytest.mark.parametrize("key, value, match", [
+    ("p_x", float("nan"), "finite"), ("p_x", np.inf, "finite"), ("p_x", "3 ms", "real number"),
+    ("p_x", True, "real number"), ("", 1.0, "key"), (3, 1.0, "key"),
+])
+def test_glue_num_rejects_what_the_prose_must_not_print(key, value, match):
+    from armlib.book import glue_num
+
+    with pytest.raises(ValueError, match=match):
+        glue_num(key, value)
