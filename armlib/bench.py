@@ -144,17 +144,9 @@ SLIDER_MOVES, SLIDER_TARGET_MS = 10, 100.0
 # runs in the chapter's kernel once the panel cell has run; prints one JSON object
 _SLIDER_PROBE = """
 def _armlib_slider_probe(panel, moves):
-    import json, math
-    name, s = next(iter(panel.sliders.items()))
-    v0, lo, hi, step = s.value, s.min, s.max, s.step
-    log = type(s).__name__ == "FloatLogSlider"
-    def nth(k):  # k presses of ArrowRight (then back below the start when the top is reached)
-        if log:
-            e = math.log10(v0) + k * step
-            return 10 ** (e if e <= hi else math.log10(v0) - k * step)
-        v = v0 + k * step
-        return v if v <= hi else v0 - k * step
-    res = panel.time_moves([(name, nth(k)) for k in range(1, moves + 1)])
+    import json
+    name = next(iter(panel.sliders))
+    res = panel.time_moves(panel.arrow_moves(name, moves))
     keep = ("median_ms", "redraw_ms", "png_ms", "cpu_ms", "max_ms", "full_draws", "moves")
     print(json.dumps({"slider": name, **{key: res[key] for key in keep}, "errors": len(res["errors"])}))
 _armlib_slider_probe(panel, %d)

@@ -200,6 +200,27 @@ class GainPanel:
         self.status.value = msg
         self.updates += 1
 
+    def arrow_moves(self, name: str, count: int) -> list:
+        """``count`` presses of ArrowRight on slider ``name``, as ``(name, value)`` moves.
+
+        Each press moves one step up from the slider's current value (for a
+        log slider, one step of the exponent); once a press would pass the top,
+        the presses go the same number of steps below the start instead.
+        """
+        if name not in self.sliders:
+            raise ValueError(f"arrow_moves: no slider {name!r}; the panel has {list(self.sliders)}")
+        if not isinstance(count, int) or isinstance(count, bool) or count < 1:
+            raise ValueError(f"arrow_moves: count must be a positive integer, got {count!r}")
+        s = self.sliders[name]
+        log = isinstance(s, widgets.FloatLogSlider)
+        v0, hi = (math.log10(s.value), s.max) if log else (s.value, s.max)
+        out = []
+        for k in range(1, count + 1):
+            v = v0 + k * s.step
+            v = v if v <= hi else v0 - k * s.step
+            out.append((name, 10 ** v if log else v))
+        return out
+
     def time_moves(self, moves, restore: bool = True) -> dict:
         """Move sliders one at a time, as a reader would, and time each update.
 

@@ -234,3 +234,21 @@ def test_new_ticks_each_move_are_drawn(panel):
         panel.invalidate()
         panel.update()
         assert np.array_equal(drawn, pixels(panel.image.value))
+
+
+def test_arrow_moves_step_up_then_below_the_start():
+    fig, ax = plt.subplots()
+    line, = ax.plot([0, 1], [0, 1])
+    p = GainPanel(fig, lambda k, P: line.set_ydata([0, k * P]),
+                  k=slider(2.8, 0.0, 3.0, 0.1), P=log_slider(1.0, 0.01, 100.0))
+    try:
+        assert [round(v, 10) for _, v in p.arrow_moves("k", 3)] == [2.9, 3.0, 2.5]
+        assert [round(v, 10) for _, v in p.arrow_moves("P", 2)] == [round(10 ** 0.05, 10), round(10 ** 0.1, 10)]
+        res = p.time_moves(p.arrow_moves("k", 2))
+        assert res["moves"] == 2 and p.values()["k"] == 2.8
+        with pytest.raises(ValueError, match="no slider 'K'"):
+            p.arrow_moves("K", 1)
+        with pytest.raises(ValueError, match="count must be a positive integer"):
+            p.arrow_moves("k", 0)
+    finally:
+        plt.close(fig)
