@@ -25,18 +25,13 @@ html:
   home_page_in_navbar: true
   favicon: book/_static/favicon.png  # without one, every first page load logs a 404
 
-# Launch buttons (links out to Binder, Colab, a JupyterHub) are built from the
-# repository URL. NOTE: this repository has no public remote yet; replace the
-# URL below with the real one when it is published (the buttons point there).
-repository:
-  url: https://github.com/armlib-book/armlib-book
-  branch: main
-launch_buttons:
-  notebook_interface: jupyterlab
-  binderhub_url: https://mybinder.org
-  colab_url: https://colab.research.google.com
-  jupyterhub_url: https://hub.example.org  # NOTE: placeholder; set to the readers' JupyterHub (uses nbgitpuller)
-  thebe: false
+# No repository is configured, so the book has no launch buttons and no
+# repository links (README, "Publishing", says which settings turn them on).
+
+# One bibliography for the whole book: chapters cite with {cite:t}`key`,
+# book/references.md lists the cited works.
+bibtex_bibfiles:
+  - references.bib
 
 sphinx:
   extra_extensions:
@@ -55,6 +50,7 @@ sphinx:
     nb_ipywidgets_js: {}
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
+    bibtex_reference_style: author_year
     numfig: true
     math_numfig: true
     math_eqref_format: "({number})"
