@@ -39,5 +39,48 @@ def toc_pages() -> list[str]:
 
 
 def chapter_notebooks() -> list[pathlib.Path]:
-    """The chapters in _toc.yml that are notebooks and exist."""
-    return [ROOT / f"{p}.ipynb" for p in toc_pages() if (ROOT / f"{p}.ipynb").exists()]
+    """The chapters in _toc.yml that are notebooks and exist.
+
+    ``CHAPTERS=p2,p3`` keeps only those (for a ``make chapter`` build,
+    tested with ``BOOK_HTML=_build/chapter-p2/_build/html``).
+    """
+    keep = [c for c in os.environ.get("CHAPTERS", "").split(",") if c]
+    return [ROOT / f"{p}.ipynb" for p in toc_pages() if (ROOT / f"{p}.ipynb").exists()
+            and (not keep or any(pathlib.PurePosixPath(p).name.startswith(c + "_") for c in keep))]
+
+
+# hosts reserved for examples (RFC 2606 / 6761): a link there is a placeholder
+_PLACEHOLDER_SUFFIXES = (".example", ".invalid", ".test", ".localhost")
+_PLACEHOLDER_DOMAINS = ("example.com", "example.org", "example.net")
+# services a launch button or a repository button links to
+_LAUNCH_HOSTS = ("mybinder.org", "colab.research.google.com", "github.com", "deepnote.com")
+
+
+def configured_repository() -> str | None:
+    """The repository URL _config.yml publishes the book from, or None."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "_config.yml").read_text()) or {}
+    url = (config.get("repository") or {}).get("url")
+    return url.rstrip("/") if url else None
+
+
+def placeholder_links(urls) -> list[str]:
+    """The URLs among ``urls`` that go to a placeholder.
+
+    A placeholder is a host reserved for examples, or, while _config.yml names
+    no repository, any link to a launch service or a code host (every such
+    link would be built from an invented repository).
+    """
+    from urllib.parse import urlsplit
+
+    repo = configured_repository()
+    bad = []
+    for url in urls:
+        host = (urlsplit(url).hostname or "").lower()
+        if host.endswith(_PLACEHOLDER_SUFFIXES) or any(
+                host == d or host.endswith("." + d) for d in _PLACEHOLDER_DOMAINS):
+            bad.append(url)
+        elif repo is None and any(host == h or host.endswith("." + h) for h in _LAUNCH_HOSTS):
+            bad.append(url)
+    return sorted(set(bad))

@@ -14,7 +14,7 @@ from urllib.parse import urlsplit
 
 import pytest
 
-from booksite import toc_pages
+from booksite import configured_repository, toc_pages
 
 PAGES = toc_pages()
 
@@ -120,12 +120,10 @@ def test_page_is_self_contained_and_rendered(load, site, screenshots_dir, docnam
     raw = sorted({m.group(0) + " in " + repr(t.strip()[:80]) for t in texts for m in RAW_TEX.finditer(t)})
     problems += [f"raw TeX in visible text: {r}" for r in raw]
     problems += [f"image not loaded (naturalWidth 0): {_short(i['src'])}" for i in images if i["w"] == 0]
-    if docname.startswith("notebooks/"):  # a chapter: launch buttons, .ipynb download, slider note
+    if docname.startswith("notebooks/"):  # a chapter: no dead launch buttons, .ipynb download, slider note
         ch = page.evaluate(CHAPTER_JS)
-        for what, needle in [("Binder", "mybinder.org"), ("Colab", "colab.research.google.com"),
-                             ("JupyterHub", "/hub/user-redirect")]:
-            if not any(needle in u for u in ch["launch"]):
-                problems.append(f"no {what} launch button")
+        if configured_repository() is None and ch["launch"]:
+            problems.append(f"launch buttons with no repository configured: {ch['launch']}")
         if not ch["dl"] or ch["dlStatus"] != 200:
             problems.append(f"no working .ipynb download ({ch['dl'][:1]}: {ch['dlStatus']})")
         if not ch["panel"]:

@@ -1,0 +1,93 @@
+"""The reading conventions of README ("How a chapter reads"), measured in Chromium.
+
+Each chapter page is opened at 1280 x 900, the width the conventions were
+written for. Checked there:
+
+* the "Answer in brief" heading lies within the first 1,800 px, so a reader
+  meets the answer on the first screen or two;
+* at most 150 visible code lines (lines of code blocks that are not inside a
+  collapsed toggle: cell inputs and literal blocks in the prose);
+* no visible code block, input or printed output, is wider than its box
+  (nothing hides behind a horizontal scrollbar);
+* the page is under 15,000 px tall;
+* no link on the page goes to a placeholder host.
+
+Every page's height and count of visible code lines is printed (``-s`` or the
+captured output of a failure shows them).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from booksite import chapter_notebooks, placeholder_links
+
+VIEWPORT = {"width": 1280, "height": 900}
+ANSWER_WITHIN_PX = 1800
+MAX_VISIBLE_CODE_LINES = 150
+MAX_PAGE_HEIGHT_PX = 15000
+
+CHAPTERS = [p.relative_to(p.parents[1]).with_suffix("").as_posix() for p in chapter_notebooks()]
+
+READING_JS = """() => {
+  const article = document.querySelector('article.bd-article') || document.body;
+  const shown = e => e.checkVisibility ? e.checkVisibility() : !!e.offsetParent;
+  let codeLines = 0, blocks = 0;
+  const wide = [];
+  for (const pre of article.querySelectorAll('pre')) {
+    if (!shown(pre)) continue;                     // inside a closed <details>
+    const text = pre.textContent.replace(/\\n$/, '');
+    const isInput = !pre.closest('.cell_output');  // a cell's source, or a literal block
+    if (isInput) { codeLines += text.split('\\n').length; blocks += 1; }
+    const box = pre.closest('div.highlight') || pre.parentElement;
+    const over = Math.max(pre.scrollWidth - pre.clientWidth, box.scrollWidth - box.clientWidth);
+    if (over > 1) {
+      const longest = text.split('\\n').reduce((a, b) => (b.length > a.length ? b : a), '');
+      wide.push({kind: isInput ? 'input' : 'output', over, longest: longest.slice(0, 90)});
+    }
+  }
+  const h = [...article.querySelectorAll('h2, h3')].find(e => /^answer in brief/i.test(e.textContent.trim()));
+  return {
+    height: document.documentElement.scrollHeight,
+    codeLines, blocks, wide,
+    answerTop: h ? h.getBoundingClientRect().top + window.scrollY : null,
+    links: [...document.querySelectorAll('a[href]')].map(a => a.href),
+  };
+}"""
+
+
+@pytest.fixture(scope="module")
+def reading(browser, site):
+    """docname -> the measurements of READING_JS, each chapter opened once."""
+    ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
+    out = {}
+    for doc in CHAPTERS:
+        page = ctx.new_page()
+        page.goto(f"{site}/{doc}.html", wait_until="load")
+        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
+        page.wait_for_load_state("networkidle")
+        out[doc] = page.evaluate(READING_JS)
+        page.close()
+    ctx.close()
+    for doc, r in out.items():
+        print(f"{doc}: {r['height']} px tall at {VIEWPORT['width']} px, {r['codeLines']} visible code lines "
+              f"in {r['blocks']} blocks, 'Answer in brief' at {r['answerTop']} px")
+    return out
+
+
+@pytest.mark.parametrize("doc", CHAPTERS)
+def test_chapter_reads_answer_first(reading, doc):
+    r = reading[doc]
+    problems = []
+    if r["answerTop"] is None:
+        problems.append("no 'Answer in brief' heading")
+    elif r["answerTop"] > ANSWER_WITHIN_PX:
+        problems.append(f"'Answer in brief' starts at {r['answerTop']:.0f} px (limit {ANSWER_WITHIN_PX})")
+    if r["codeLines"] > MAX_VISIBLE_CODE_LINES:
+        problems.append(f"{r['codeLines']} visible code lines (limit {MAX_VISIBLE_CODE_LINES})")
+    if r["height"] >= MAX_PAGE_HEIGHT_PX:
+        problems.append(f"page is {r['height']} px tall (limit {MAX_PAGE_HEIGHT_PX})")
+    problems += [f"{w['kind']} code block {w['over']} px wider than its box: {w['longest']!r}"
+                 for w in r["wide"]]
+    problems += [f"link to a placeholder: {u}" for u in placeholder_links(r["links"])]
+    assert not problems, f"{doc}:\n  " + "\n  ".join(problems)
