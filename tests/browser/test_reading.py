@@ -10,7 +10,10 @@ written for. Checked there:
 * no visible code block, input or printed output, is wider than its box
   (nothing hides behind a horizontal scrollbar);
 * the page is under 15,000 px tall;
-* no link on the page goes to a placeholder host.
+* no link on the page goes to a placeholder host;
+* the sections follow the skeleton: the first section is "Answer in brief",
+  then the solution (one or more sections), then "The draft answer, checked",
+  "Beyond the problem" and, last, "Gain sliders".
 
 Every page's height and count of visible code lines is printed (``-s`` or the
 captured output of a failure shows them).
@@ -26,6 +29,7 @@ VIEWPORT = {"width": 1280, "height": 900}
 ANSWER_WITHIN_PX = 1800
 MAX_VISIBLE_CODE_LINES = 150
 MAX_PAGE_HEIGHT_PX = 15000
+SKELETON = ["Answer in brief", "The draft answer, checked", "Beyond the problem", "Gain sliders"]
 
 CHAPTERS = [p.relative_to(p.parents[1]).with_suffix("").as_posix() for p in chapter_notebooks()]
 
@@ -52,6 +56,8 @@ READING_JS = """() => {
     codeLines, blocks, wide,
     answerTop: h ? h.getBoundingClientRect().top + window.scrollY : null,
     links: [...document.querySelectorAll('a[href]')].map(a => a.href),
+    sections: [...article.querySelectorAll('section > h2')].map(
+        e => e.textContent.replace(/#$/, '').trim()),
   };
 }"""
 
@@ -90,4 +96,33 @@ def test_chapter_reads_answer_first(reading, doc):
     problems += [f"{w['kind']} code block {w['over']} px wider than its box: {w['longest']!r}"
                  for w in r["wide"]]
     problems += [f"link to a placeholder: {u}" for u in placeholder_links(r["links"])]
+    problems += skeleton_problems(r["sections"])
     assert not problems, f"{doc}:\n  " + "\n  ".join(problems)
+
+
+def skeleton_problems(sections: list[str]) -> list[str]:
+    """What is wrong with the order of a chapter's top-level sections (README's skeleton)."""
+    missing = [h for h in SKELETON if h not in sections]
+    if missing:
+        return [f"missing sections {missing}; the sections are {sections}"]
+    at = [sections.index(h) for h in SKELETON]
+    out = []
+    if at != sorted(at):
+        out.append(f"sections out of order: {sections}")
+    if at[0] != 0:
+        out.append(f"'Answer in brief' is not the first section: {sections}")
+    if at[1] - at[0] < 2:
+        out.append(f"no solution section between 'Answer in brief' and the draft check: {sections}")
+    if at[3] != len(sections) - 1:
+        out.append(f"'Gain sliders' is not the last section: {sections}")
+    return out
+
+
+def test_skeleton_check_can_fail():
+    good = ["Answer in brief", "Solution", "The draft answer, checked", "Beyond the problem",
+            "Gain sliders"]
+    assert skeleton_problems(good) == []
+    assert skeleton_problems(good[::-1])
+    assert skeleton_problems([good[0]] + good[2:])          # no solution section
+    assert skeleton_problems(good + ["Appendix"])           # sliders not last
+    assert skeleton_problems(good[1:])                      # answer missing
