@@ -75,13 +75,13 @@ class PlanarArm:
     def __init__(self, l, m, lc, I, gravity: float = 9.81, D=None):
         l_ = positive_vector("l", l)
         n = l_.shape[0]
-        if n > 6:
-            raise ValueError(f"l has {n} links; PlanarArm supports 1 to 6")
+        if not 1 <= n <= 6:
+            raise ValueError(f"l must hold one length per link, 1 to 6 links (PlanarArm's range), got {n}")
         self.n = n
         self.l = l_
-        self.m = positive_vector("m", m, n) if np.ndim(m) == 1 and len(m) == n else _len_error("m", m, n)
-        self.lc = positive_vector("lc", lc, n, allow_zero=True) if np.ndim(lc) == 1 and len(lc) == n else _len_error("lc", lc, n)
-        self.I = positive_vector("I", I, n) if np.ndim(I) == 1 and len(I) == n else _len_error("I", I, n)
+        self.m = _per_link("m", m, n)
+        self.lc = _per_link("lc", lc, n, allow_zero=True)
+        self.I = _per_link("I", I, n)
         self.gravity = positive_scalar("gravity", gravity, allow_zero=True)
         self.D = np.zeros((n, n)) if D is None else spd_matrix("D", D, n, allow_semidefinite=True)
         self._damped = bool(np.any(self.D))
@@ -188,12 +188,12 @@ def _specialised(n: int, par: tuple):
     return (_lambdify(list(k.q), H), _lambdify(list(k.q) + list(k.dq), list(bias)))
 
 
-def _len_error(name, x, n):
-    try:
-        got = len(x)
-    except TypeError:
-        raise ValueError(f"{name} must be a sequence of length {n}, got {x!r}") from None
-    raise ValueError(f"{name} must have length {n} (like l), got length {got}")
+def _per_link(name, x, n, allow_zero=False):
+    """One positive (or non-negative) entry per link, as many as l has."""
+    arr = positive_vector(name, x, allow_zero=allow_zero)
+    if arr.shape[0] != n:
+        raise ValueError(f"{name} must have one entry per link, {n} like l, got {arr.shape[0]}")
+    return arr
 
 
 @lru_cache(maxsize=None)

@@ -3,11 +3,50 @@ naming the argument, never a wrong number."""
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
-__all__ = ["vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar"]
+__all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar", "flag", "integer",
+           "tolerance", "positive_or_inf", "time_grid"]
+
+
+#: what is never a real number here, though numpy would convert some of it (True -> 1.0,
+#: "1" -> 1.0, None -> nan) or drop an imaginary part with only a warning
+_NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
+
+
+def _show(x, limit: int = 60) -> str:
+    text = repr(x)
+    return text if len(text) <= limit else text[:limit - 5] + " ...)"
+
+
+def real_array(name: str, x) -> np.ndarray:
+    """``x`` as a float array of any shape; strings, None, bools and complex numbers are
+    refused with a ValueError that names the argument and shows the value.
+
+    >>> real_array("K_D", [1, 2])
+    array([1., 2.])
+    >>> real_array("K_D", [1, "a"])
+    Traceback (most recent call last):
+    ...
+    ValueError: K_D must be a real number or an array of real numbers, got [1, 'a']
+    """
+    message = f"{name} must be a real number or an array of real numbers, got {_show(x)}"
+    if x is None or isinstance(x, _NOT_REAL):
+        raise ValueError(message)
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # e.g. a ragged nest of lists
+        raise ValueError(message) from exc
+    if arr.dtype.kind == "O":  # numbers numpy does not know (sympy, Fraction) or anything else
+        if any(e is None or isinstance(e, _NOT_REAL) for e in arr.flat):
+            raise ValueError(message)
+        try:
+            arr = arr.astype(float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(message) from exc
+    elif arr.dtype.kind not in "iuf":  # bool, complex, strings, dates, records
+        raise ValueError(message)
+    return arr.astype(float, copy=False)
 
 
 def vector(name: str, x, n: int | None = None) -> np.ndarray:
@@ -16,10 +55,7 @@ def vector(name: str, x, n: int | None = None) -> np.ndarray:
     >>> vector("q", [0.1, 0.2], 2)
     array([0.1, 0.2])
     """
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a sequence of real numbers, got {x!r}") from exc
+    arr = real_array(name, x)
     if arr.ndim == 0 and n == 1:
         arr = arr.reshape(1)
     if arr.ndim != 1:
@@ -42,12 +78,11 @@ def positive_vector(name: str, x, n: int | None = None, *, allow_zero: bool = Fa
 
 
 def finite_scalar(name: str, x) -> float:
-    if isinstance(x, bool) or not isinstance(x, numbers.Real):
-        try:
-            x = float(np.asarray(x, dtype=float).item())
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a real number, got {x!r}") from exc
-    x = float(x)
+    """``x`` as a finite float; strings, None, bools, complex numbers and arrays are refused."""
+    arr = real_array(name, x)
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be a single real number, got an array of shape {arr.shape}")
+    x = float(arr)
     if not np.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
     return x
@@ -70,9 +105,7 @@ def spd_matrix(name: str, M, n: int, *, allow_semidefinite: bool = False) -> np.
     array([[10.,  0.],
            [ 0., 10.]])
     """
-    arr = np.asarray(M, dtype=float) if not isinstance(M, str) else None
-    if arr is None:
-        raise ValueError(f"{name} must be a number, vector or matrix, got {M!r}")
+    arr = real_array(name, M)
     if arr.ndim == 0:
         arr = arr * np.eye(n)
     elif arr.ndim == 1:
@@ -82,7 +115,7 @@ def spd_matrix(name: str, M, n: int, *, allow_semidefinite: bool = False) -> np.
     if arr.shape != (n, n):
         raise ValueError(f"{name} must be {n} x {n}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (no NaN or inf)")
+        raise ValueError(f"{name} must be finite (no NaN or inf), got\n{arr}")
     if not np.allclose(arr, arr.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(arr).max())):
         raise ValueError(f"{name} must be symmetric, got\n{arr}")
     eig = np.linalg.eigvalsh(arr)
@@ -91,4 +124,71 @@ def spd_matrix(name: str, M, n: int, *, allow_semidefinite: bool = False) -> np.
     ):
         kind = "positive semidefinite" if allow_semidefinite else "positive definite"
         raise ValueError(f"{name} must be {kind}; its eigenvalues are {eig}")
+    return arr
+
+
+def flag(name: str, x) -> bool:
+    """``x`` as a bool: only True or False (``bool("no")`` would be True)."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {_show(x)}")
+    return bool(x)
+
+
+def integer(name: str, x, lowest: int, highest: int | None = None) -> int:
+    """``x`` as an int in [lowest, highest]; bools and floats are refused.
+
+    >>> integer("n_out", 11, 2)
+    11
+    """
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {x!r}")
+    if x < lowest or (highest is not None and x > highest):
+        span = f">= {lowest}" if highest is None else f"in {lowest}..{highest}"
+        raise ValueError(f"{name} must be an integer {span}, got {x}")
+    return int(x)
+
+
+def tolerance(name: str, x, *, lowest: float = 0.0, highest: float = 0.1, size: int | None = None):
+    """A solver tolerance: a finite scalar (or, with ``size``, a vector of that length)
+    with every entry above ``lowest`` (> 0) and at most ``highest``.
+
+    A tolerance above 0.1 lets the solution err by the size of the state
+    itself, so it is refused rather than returned as a plausible-looking result.
+
+    >>> tolerance("rtol", 1e-8)
+    1e-08
+    """
+    if size is not None and np.ndim(x) == 1:
+        arr = vector(name, x, size)
+    else:
+        arr = np.array(finite_scalar(name, x))
+    low = arr <= lowest if lowest == 0 else arr < lowest
+    if np.any(low) or np.any(arr > highest):
+        floor = "> 0" if lowest == 0 else f">= {lowest:.3g}"
+        raise ValueError(f"{name} must be {floor} and <= {highest:g}, got {x!r}")
+    return float(arr) if arr.ndim == 0 else arr
+
+
+def positive_or_inf(name: str, x) -> float:
+    """A positive number, or ``inf`` for "no limit" (NaN, zero and negatives are refused).
+
+    >>> positive_or_inf("max_step", float("inf"))
+    inf
+    """
+    arr = real_array(name, x)
+    if arr.ndim != 0 or np.isnan(arr) or arr <= 0:
+        raise ValueError(f"{name} must be positive (or inf for no limit), got {_show(x)}")
+    return float(arr)
+
+
+def time_grid(name: str, times, t_final: float, max_points: int) -> np.ndarray:
+    """A non-empty, strictly increasing grid of times in [0, t_final] of at most max_points."""
+    arr = vector(name, times)
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} must hold at least one time, got none")
+    if arr.shape[0] > max_points:
+        raise ValueError(f"{name} may hold at most {max_points} times, got {arr.shape[0]}")
+    if arr[0] < 0 or arr[-1] > t_final or np.any(np.diff(arr) <= 0):
+        raise ValueError(f"{name} must increase strictly within [0, t_final = {t_final:g}], "
+                         f"got values from {arr.min():g} to {arr.max():g}")
     return arr

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import spd_matrix, vector
+from .checks import flag, spd_matrix, vector
 from .projection import _bounds, _excursion, _project
 
 __all__ = ["AdaptiveTracking", "AdaptivePD"]
@@ -40,7 +40,7 @@ class _SlidingAdaptive:
         self.n = n
         self.Lambda = spd_matrix("Lambda", Lambda, n)
         self.P = spd_matrix("P", P, p)
-        self.adapt = bool(adapt)
+        self.adapt = flag("adapt", adapt)
         self.a_hat0 = np.zeros(p) if a_hat0 is None else vector("a_hat0", a_hat0, p)
         # the estimate is the controller's state when adapting; a constant otherwise
         self.z0 = self.a_hat0.copy() if self.adapt else np.zeros(0)

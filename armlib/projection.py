@@ -15,16 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from .checks import positive_scalar, real_array
+
 __all__ = ["project"]
 
 
 def _array(name: str, x, n: int | None) -> np.ndarray:
     """``x`` as a 1-D float array (of length n if given; a scalar is length 1).
     NaN and inf are checked by the caller."""
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a sequence of real numbers, got {x!r}") from exc
+    arr = real_array(name, x)
     if arr.ndim == 0 and n in (None, 1):
         arr = arr.reshape(1)
     if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
@@ -83,12 +82,7 @@ def project(a_hat, u, lower, upper=None, *, tol=None) -> np.ndarray:
         raise ValueError(f"a_hat and u must be finite (no NaN or inf), got a_hat = {a_hat}, u = {u}")
     lower, upper = _bounds(lower, upper, n)
     if tol is not None:
-        try:
-            tol = float(tol)
-        except (TypeError, ValueError):
-            tol = np.nan
-        if not np.isfinite(tol) or tol < 0:
-            raise ValueError(f"tol must be a finite number >= 0, got {tol!r}")
+        tol = positive_scalar("tol", tol, allow_zero=True)
         gap = _excursion(a_hat, lower, upper)
         if gap > tol:
             raise ValueError(f"a_hat = {a_hat} lies {gap:.3g} outside the admissible set "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .checks import vector
+from .checks import real_array, vector
 
 __all__ = ["Trajectory", "t"]
 
@@ -70,8 +70,8 @@ class Trajectory:
     @classmethod
     def sinusoids(cls, amplitudes, frequencies, offsets=None) -> "Trajectory":
         """q_d,i = offset_i + sum_k A_ik sin(w_ik t): one row of A and w per joint."""
-        A = np.atleast_2d(np.asarray(amplitudes, dtype=float))
-        w = np.atleast_2d(np.asarray(frequencies, dtype=float))
+        A = np.atleast_2d(real_array("amplitudes", amplitudes))
+        w = np.atleast_2d(real_array("frequencies", frequencies))
         if A.shape != w.shape:
             raise ValueError(f"amplitudes {A.shape} and frequencies {w.shape} must have one shape")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(w))):

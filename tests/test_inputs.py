@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from armlib import (AdaptivePD, AdaptiveTracking, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
                     Trajectory, simulate)
@@ -36,6 +37,71 @@ def test_pendulum_rejects_bad_parameters():
         Pendulum(J=1, b=-0.1, mgl=1)
     with pytest.raises(ValueError, match="mgl"):
         Pendulum(J=1, b=0.1, mgl=np.nan)
+
+
+NOT_REAL = [None, True, np.True_, "1", "10", b"1", 1j, np.complex128(1.0), [1, "a"], [1j, 0], [True, False],
+            [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True], [sp.Integer(1), None],
+            [sp.Integer(1), sp.I], sp.Symbol("x"), sp.I]
+
+
+@pytest.mark.parametrize("value", NOT_REAL, ids=repr)
+def test_scalars_refuse_what_is_not_a_real_number(value):
+    """Case 13 of issue 18: None, bools, strings and complex numbers are refused, named, shown."""
+    with pytest.raises(ValueError, match=r"^J must be a (single )?real number.*got"):
+        Pendulum(J=value, b=0.1, mgl=1.0)
+    with pytest.raises(ValueError, match=r"^m1 must be a (single )?real number"):
+        TwoLinkArm(m1=value)
+
+
+@pytest.mark.parametrize("value", NOT_REAL, ids=repr)
+def test_gains_and_vectors_refuse_what_is_not_real(value):
+    arm = TwoLinkArm()
+    with pytest.raises(ValueError, match=r"^K_D must be a real number or an array of real numbers, got"):
+        AdaptiveTracking(arm, 5.0, value, 0.1)
+    with pytest.raises(ValueError, match=r"^q must be a real number"):
+        arm.H(value)
+    with pytest.raises(ValueError, match=r"^m must be a real number"):
+        PlanarArm(**{**GOOD, "m": value})
+
+
+def test_the_refusal_shows_the_value():
+    with pytest.raises(ValueError, match=r"K_D .* got 1j$"):
+        AdaptiveTracking(TwoLinkArm(), 5.0, 1j, 0.1)
+    with pytest.raises(ValueError, match=r"K_D .* got \[1, 'a'\]$"):
+        AdaptiveTracking(TwoLinkArm(), 5.0, [1, "a"], 0.1)
+    with pytest.raises(ValueError, match=r"^J must be a real number or an array of real numbers, got None$"):
+        Pendulum(J=None, b=0.1, mgl=1.0)   # not "got nan"
+
+
+def test_real_numbers_of_other_types_are_accepted():
+    import fractions
+
+    p = Pendulum(J=sp.Rational(3, 2), b=np.float32(0.25), mgl=fractions.Fraction(1, 2))
+    assert (p.J, p.b, p.mgl) == (1.5, 0.25, 0.5)
+    c = AdaptiveTracking(TwoLinkArm(m1=np.int64(2)), [5, 6], np.array([10, 20]), sp.Float(0.1))
+    assert np.array_equal(c.K_D, np.diag([10.0, 20.0]))
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(m=[1, 1, 1]), "m must have one entry per link, 2 like l, got 3"),
+    (dict(lc=[0.5]), "lc must have one entry per link"), (dict(m="heavy"), "m must be a real number"),
+    (dict(l=[1.0] * 7), "l must hold one length per link, 1 to 6"),
+])
+def test_planar_arm_names_the_length_mismatch(kw, match):
+    with pytest.raises(ValueError, match=match):
+        PlanarArm(**{**GOOD, **kw})
+
+
+def test_an_arm_without_links_is_refused_by_name():
+    """Case 15: PlanarArm(l=[]) names l (it said "n must be a positive integer", from symbolic)."""
+    with pytest.raises(ValueError, match=r"^l must hold one length per link, 1 to 6 links .*got 0"):
+        PlanarArm(l=[], m=[], lc=[], I=[])
+
+
+@pytest.mark.parametrize("value", ["no", 1, None, np.array([True])])
+def test_adapt_must_be_a_bool(value):
+    with pytest.raises(ValueError, match="adapt must be True or False"):
+        AdaptiveTracking(TwoLinkArm(), 5.0, 10.0, 0.1, adapt=value)
 
 
 @pytest.mark.parametrize("call, match", [
@@ -91,7 +157,6 @@ def test_simulate_rejects_bad_arguments():
 
 
 def test_trajectory_rejects_foreign_symbols():
-    import sympy as sp
     with pytest.raises(ValueError, match="depend on t only"):
         Trajectory([sp.Symbol("x")])
 
