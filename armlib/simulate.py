@@ -24,9 +24,16 @@ import numpy as np
 from scipy.integrate import odeint, solve_ivp
 
 from . import fast
-from .checks import positive_scalar, vector
+from .checks import integer, positive_or_inf, positive_scalar, time_grid, tolerance, vector
 
-__all__ = ["simulate", "SimResult", "SimulationError"]
+__all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
+
+#: the solvers: LSODA in compiled code, or a scipy.integrate.solve_ivp method
+METHODS = ("odeint", "RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
+#: the most output points (n_out or len(t_eval)): more than any figure shows, less than a GiB of output
+MAX_POINTS = 1_000_000
+#: the smallest rtol the solvers honour (solve_ivp raises a smaller one to it, with a warning)
+RTOL_MIN = 100 * np.finfo(float).eps
 
 
 class SimulationError(RuntimeError):
@@ -89,6 +96,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     ``ref`` is None); ``disturbance(t, q, dq) -> torque`` is added to tau at the
     plant only. Output on ``t_eval`` or ``n_out`` evenly spaced points.
 
+    Solver arguments, each checked (a ValueError names a bad one): ``method``
+    one of :data:`METHODS` (None: odeint, or DOP853 for a controller with
+    projection); ``rtol`` in [2.2e-14, 0.1] and ``atol`` in (0, 0.1], a scalar
+    or one entry per state (a looser tolerance errs by the size of the state);
+    ``max_step`` positive, or inf for no limit; ``n_out`` in 2..1e6, or
+    ``t_eval``, 1 to 1e6 increasing times in [0, t_final].
+
     ``fused=False`` forces the generic loop (plant and controller called
     separately), which is what the fused code is checked against.
 
@@ -101,14 +115,8 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
     if reference is not None and getattr(reference, "n", n) != n:
         raise ValueError(f"reference has {reference.n} joints, the plant {n}")
-    if t_eval is None:
-        if not isinstance(n_out, (int, np.integer)) or n_out < 2:
-            raise ValueError(f"n_out must be an integer >= 2, got {n_out!r}")
-        t_eval = np.linspace(0.0, t_final, int(n_out))
-    else:
-        t_eval = vector("t_eval", t_eval)
-        if t_eval[0] < 0 or t_eval[-1] > t_final or np.any(np.diff(t_eval) <= 0):
-            raise ValueError("t_eval must increase strictly within [0, t_final]")
+    t_eval, method, rtol, atol, max_step = _solver_arguments(
+        t_final, n_out, t_eval, method, rtol, atol, max_step, controller, 2 * n + z0.shape[0])
     nz = z0.shape[0]
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
@@ -121,8 +129,6 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             tau = tau + disturbance(t, q, dq)
         return np.concatenate((dq, forward(q, dq, tau), dz))
 
-    if method is None:
-        method = "DOP853" if getattr(controller, "bounds", None) is not None else "odeint"
     x0 = np.concatenate((q0, dq0, z0))
     loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
     if loop is not None:
@@ -162,6 +168,22 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
     return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
                      ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
+
+
+def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, controller, size):
+    """The output grid, the method and the tolerances, checked (ValueError naming the argument)."""
+    if t_eval is None:
+        t_eval = np.linspace(0.0, t_final, integer("n_out", n_out, 2, MAX_POINTS))
+    else:
+        t_eval = time_grid("t_eval", t_eval, t_final, MAX_POINTS)
+    if method is None:
+        method = "DOP853" if getattr(controller, "bounds", None) is not None else "odeint"
+    elif not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)} (or None), got {method!r}")
+    rtol = tolerance("rtol", rtol, lowest=RTOL_MIN)
+    atol = tolerance("atol", atol, size=size)
+    max_step = positive_or_inf("max_step", max_step)
+    return t_eval, method, rtol, atol, max_step
 
 
 def _odeint(rhs, x0, t_eval, t_final, rtol, atol, max_step, reached):

@@ -156,6 +156,47 @@ def test_simulate_rejects_bad_arguments():
         simulate(arm, ctrl, 1.0, [0, 0], reference=ref, t_eval=[0.0, 2.0])
 
 
+@pytest.mark.parametrize("kw, match", [
+    (dict(rtol=np.nan), "rtol.*finite"), (dict(atol=np.nan), "atol.*finite"), (dict(rtol=np.inf), "rtol"),
+    (dict(rtol=10.0), "rtol.*<= 0.1"), (dict(rtol=0.5), "rtol"), (dict(atol=1e3), "atol.*<= 0.1"),
+    (dict(rtol=-1.0), "rtol"), (dict(rtol=0.0, atol=0.0), "rtol"), (dict(atol=0.0), "atol.*> 0"),
+    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"), (dict(atol=[1e-8] * 3), "atol.*length 9"),
+    (dict(max_step=0.0), "max_step.*positive"), (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
+    (dict(t_eval=[]), "t_eval.*at least one"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"),
+    (dict(n_out=10**9), "n_out.*2..1000000"), (dict(n_out=1), "n_out"), (dict(n_out=10.0), "n_out.*integer"),
+    (dict(n_out=True), "n_out"), (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval.*at most"),
+    (dict(method="RK99"), "method.*odeint, RK23"), (dict(method=45), "method"),
+])
+def test_simulate_checks_its_solver_arguments(kw, match):
+    """Case 1, 2, 5, 11, 12 of issue 18: each a ValueError naming the argument, before any work."""
+    arm = TwoLinkArm()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    with pytest.raises(ValueError, match=match):
+        simulate(arm, ctrl, 1.0, [0, 0], reference=Trajectory.problem2(), **kw)
+
+
+def test_simulate_accepts_the_edges_of_its_solver_arguments():
+    arm = TwoLinkArm()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    ref = Trajectory.problem2()
+    r = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, t_eval=[0.5], max_step=np.inf, atol=np.full(9, 1e-10))
+    assert r.q.shape == (1, 2)
+    coarse = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, n_out=11, rtol=0.1, atol=0.1)
+    fine = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, n_out=11, max_step=1e-3)
+    assert np.abs(coarse.q - fine.q).max() < 0.1
+    assert fine.q[-1] == pytest.approx(r.q[-1], abs=1e-7)
+
+
+def test_max_step_is_honoured():
+    """max_step bounds the step (odeint reads hmax=0 as no limit: the simulator never passes 0)."""
+    arm = TwoLinkArm()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    ref = Trajectory.problem2()
+    free = simulate(arm, ctrl, 2.0, [0, 0], reference=ref, n_out=3)
+    small = simulate(arm, ctrl, 2.0, [0, 0], reference=ref, n_out=3, max_step=1e-3)
+    assert small.nfev >= 2000 > free.nfev
+
+
 def test_trajectory_rejects_foreign_symbols():
     with pytest.raises(ValueError, match="depend on t only"):
         Trajectory([sp.Symbol("x")])
