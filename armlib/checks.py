@@ -19,6 +19,10 @@ def _show(x, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit - 5] + " ...)"
 
 
+def _not_real(name, x) -> str:
+    return f"{name} must be a real number or an array of real numbers, got {_show(x)}"
+
+
 def real_array(name: str, x) -> np.ndarray:
     """``x`` as a float array of any shape; strings, None, bools and complex numbers are
     refused with a ValueError that names the argument and shows the value.
@@ -30,22 +34,21 @@ def real_array(name: str, x) -> np.ndarray:
     ...
     ValueError: K_D must be a real number or an array of real numbers, got [1, 'a']
     """
-    message = f"{name} must be a real number or an array of real numbers, got {_show(x)}"
     if x is None or isinstance(x, _NOT_REAL):
-        raise ValueError(message)
+        raise ValueError(_not_real(name, x))
     try:
         arr = np.asarray(x)
     except (TypeError, ValueError) as exc:  # e.g. a ragged nest of lists
-        raise ValueError(message) from exc
+        raise ValueError(_not_real(name, x)) from exc
     if arr.dtype.kind == "O":  # numbers numpy does not know (sympy, Fraction) or anything else
         if any(e is None or isinstance(e, _NOT_REAL) for e in arr.flat):
-            raise ValueError(message)
+            raise ValueError(_not_real(name, x))
         try:
             arr = arr.astype(float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(message) from exc
+            raise ValueError(_not_real(name, x)) from exc
     elif arr.dtype.kind not in "iuf":  # bool, complex, strings, dates, records
-        raise ValueError(message)
+        raise ValueError(_not_real(name, x))
     return arr.astype(float, copy=False)
 
 
