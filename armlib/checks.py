@@ -3,6 +3,8 @@ naming the argument, never a wrong number."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar", "flag", "integer",
@@ -82,11 +84,13 @@ def positive_vector(name: str, x, n: int | None = None, *, allow_zero: bool = Fa
 
 def finite_scalar(name: str, x) -> float:
     """``x`` as a finite float; strings, None, bools, complex numbers and arrays are refused."""
-    arr = real_array(name, x)
-    if arr.ndim != 0:
-        raise ValueError(f"{name} must be a single real number, got an array of shape {arr.shape}")
-    x = float(arr)
-    if not np.isfinite(x):
+    if type(x) is not float and type(x) is not int:  # (bool is not int here; floats are the common case)
+        arr = real_array(name, x)
+        if arr.ndim != 0:
+            raise ValueError(f"{name} must be a single real number, got an array of shape {arr.shape}")
+        x = arr
+    x = float(x)
+    if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
     return x
 
@@ -163,13 +167,14 @@ def tolerance(name: str, x, *, lowest: float = 0.0, highest: float = 0.1, size: 
     """
     if size is not None and np.ndim(x) == 1:
         arr = vector(name, x, size)
+        bad = np.any(arr <= lowest if lowest == 0 else arr < lowest) or np.any(arr > highest)
     else:
-        arr = np.array(finite_scalar(name, x))
-    low = arr <= lowest if lowest == 0 else arr < lowest
-    if np.any(low) or np.any(arr > highest):
+        arr = finite_scalar(name, x)
+        bad = (arr <= lowest if lowest == 0 else arr < lowest) or arr > highest
+    if bad:
         floor = "> 0" if lowest == 0 else f">= {lowest:.3g}"
-        raise ValueError(f"{name} must be {floor} and <= {highest:g}, got {x!r}")
-    return float(arr) if arr.ndim == 0 else arr
+        raise ValueError(f"{name} must be {floor} and <= {highest:g}, got {_show(x)}")
+    return arr
 
 
 def positive_or_inf(name: str, x) -> float:
@@ -178,8 +183,8 @@ def positive_or_inf(name: str, x) -> float:
     >>> positive_or_inf("max_step", float("inf"))
     inf
     """
-    arr = real_array(name, x)
-    if arr.ndim != 0 or np.isnan(arr) or arr <= 0:
+    arr = x if type(x) is float else real_array(name, x)
+    if np.ndim(arr) != 0 or not arr > 0:  # (NaN is not > 0)
         raise ValueError(f"{name} must be positive (or inf for no limit), got {_show(x)}")
     return float(arr)
 

@@ -1,5 +1,7 @@
 """Bad input gets a ValueError naming the argument, never a wrong number."""
 
+import warnings
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -215,6 +217,140 @@ def test_solver_failure_is_an_error_with_time_and_message():
     assert 0.0 < err.t_reached < 10.0
     assert f"{err.t_reached:.6g}" in str(err) and "of 10 s" in str(err)
     assert err.solver_message
+
+
+class NanFrom:
+    """A controller (or disturbance) that turns NaN from time t_bad on, as a student's bug would."""
+
+    def __init__(self, inner, t_bad):
+        self.inner, self.t_bad, self.z0 = inner, t_bad, getattr(inner, "z0", np.zeros(0))
+
+    def __call__(self, t, *args):
+        out = self.inner(t, *args)
+        if t < self.t_bad:
+            return out
+        return (out[0] * np.nan, out[1]) if isinstance(out, tuple) else out * np.nan
+
+
+@pytest.fixture
+def no_warnings():
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        yield
+    assert not seen, [f"{w.category.__name__}: {w.message}" for w in seen]
+
+
+@pytest.mark.parametrize("method", ["odeint", "RK45"])
+@pytest.mark.parametrize("piece", ["controller", "disturbance"])
+def test_nan_is_reported_where_the_state_went_bad(piece, method, no_warnings):
+    """Case 3 of issue 18: the time is the last time the state was finite (it said 20.1 s of 10 s)."""
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    kw = dict(disturbance=NanFrom(lambda t, q, dq: np.zeros(2), 0.5)) if piece == "disturbance" else {}
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, NanFrom(ctrl, 0.5) if piece == "controller" else ctrl, 10.0, [0, 0],
+                 reference=ref, method=method, **kw)
+    err = info.value
+    assert err.reason == "non-finite" and 0.4 < err.t_reached < 0.5
+    assert f"stopped at t = {err.t_reached:.6g} s of 10 s" in str(err)
+    assert f"the {piece} returned" in str(err) and "nan" in str(err)
+    assert np.all(np.isfinite(err.q)) and np.linalg.norm(err.q) < 10
+
+
+def test_an_arithmetic_error_in_a_piece_is_a_simulation_error(no_warnings):
+    arm = TwoLinkArm()
+
+    def divides(t, q, dq, z, ref):
+        gain = 0.0 if t >= 0.3 else 1.0
+        return np.array([1.0 / gain, 0.0]), z      # ZeroDivisionError from t = 0.3 on
+
+    with pytest.raises(SimulationError, match="ZeroDivisionError") as info:
+        simulate(arm, divides, 1.0, [0, 0])
+    err = info.value
+    assert err.reason == "non-finite" and 0.3 <= err.t_reached < 0.35
+    assert "raised ZeroDivisionError" in str(err)
+
+
+def test_a_pieces_own_error_passes_through_with_the_time():
+    arm = TwoLinkArm()
+
+    def checks(t, q, dq, z, ref):
+        if t > 0.25:
+            raise ValueError("my controller refuses t > 0.25")
+        return np.zeros(2), z
+
+    with pytest.raises(ValueError, match="my controller refuses") as info:
+        simulate(arm, checks, 1.0, [0, 0])
+    assert any("right-hand side at t = 0.25" in note for note in info.value.__notes__)
+
+
+def test_blow_up_is_reported_with_the_size_of_the_state(no_warnings):
+    """Case 6: a diverging loop says it blew up, with |q| and the time (it said "Excess work done")."""
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+
+    class DraftSign(AdaptiveTracking):   # the P2 draft's sign error: q~' + Lambda q~ turned into an unstable filter
+        @staticmethod
+        def _errors(q, dq, ref, Lambda):
+            q_d, dq_d, ddq_d = ref
+            e, de = q_d - q, dq_d - dq
+            dqr, ddqr = dq_d - Lambda @ e, ddq_d - Lambda @ de
+            return -e, -de, dqr, ddqr, dq - dqr
+
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, DraftSign(arm, 5.0, 10.0, 0.1), 2.0, [0, 0], reference=ref, n_out=21)
+    err = info.value
+    assert err.reason == "blow-up" and 1.0 < err.t_reached < 2.0
+    assert np.linalg.norm(err.q) > 100 and "the state blew up: |q| = " in str(err)
+    assert f"at t = {err.t_reached:.6g} s" in str(err) and "LSODA" in str(err)
+
+
+def test_a_stiff_stall_that_is_no_blow_up_says_which(no_warnings):
+    """LSODA's excess work without a blow-up: the solver's reason, the time and the (sane) state."""
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 1.0, [0, 0], reference=ref, n_out=2,
+                 max_step=1e-6)
+    err = info.value
+    assert err.reason == "solver" and "more than 50000 steps" in str(err)
+    assert 0.01 < err.t_reached < 0.2 and np.linalg.norm(err.q) < 1
+
+
+@pytest.mark.parametrize("method, gains, plant", [
+    ("RK45", dict(Lambda=5.0, K_D=1e9, P=0.1), "arm"),              # case 7: no answer after 600 s
+    ("DOP853", dict(Lambda=1.0, K_D=1e6, P=[5.0, 5.0, 20.0]), "pendulum"),   # with projection: 30 s
+])
+def test_a_stiff_run_stops_at_the_work_cap(method, gains, plant, no_warnings):
+    """Case 7: an explicit method on a stiff loop stops at max_nfev and says so."""
+    if plant == "arm":
+        model, ref, kw = TwoLinkArm(), Trajectory.problem2(), {}
+    else:
+        model, ref = Pendulum(1.0, 0.5, 3.0), Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
+        kw = dict(a_hat0=[1.0, 1.0, 1.0], bounds=([0.0, 0.0, 1.0], None))
+    ctrl = AdaptiveTracking(model, **gains, **kw)
+    with pytest.raises(SimulationError) as info:
+        simulate(model, ctrl, 8.0, np.zeros(model.n), reference=ref, method=method, max_nfev=20_000)
+    err = info.value
+    assert err.reason == "max_nfev" and err.t_reached < 1.0
+    assert "work cap: 20000 evaluations" in str(err) and "max_nfev" in str(err) and method in str(err)
+
+
+def test_the_wall_time_cap(no_warnings):
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 1e9, 0.1), 8.0, [0, 0], reference=ref, method="RK45",
+                 max_seconds=1e-9)
+    assert info.value.reason == "max_seconds" and "s of wall time (max_seconds)" in str(info.value)
+
+
+def test_the_work_cap_is_on_by_default_and_checked():
+    import inspect
+    defaults = {k: p.default for k, p in inspect.signature(simulate).parameters.items()}
+    assert 2e5 <= defaults["max_nfev"] < 1e7 and 10 <= defaults["max_seconds"] < 1e3
+    arm = TwoLinkArm()
+    for kw, match in ((dict(max_nfev=0), "max_nfev"), (dict(max_nfev=1.5), "max_nfev"),
+                      (dict(max_seconds=0.0), "max_seconds"), (dict(max_seconds="1"), "max_seconds")):
+        with pytest.raises(ValueError, match=match):
+            simulate(arm, lambda t, q, dq, z, r: (np.zeros(2), z), 1.0, [0, 0], **kw)
 
 
 @pytest.mark.parametrize("call, match", [
