@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 __all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar", "flag", "integer",
-           "tolerance", "positive_or_inf", "time_grid"]
+           "tolerance", "positive_or_inf", "time_grid", "returned"]
 
 
 #: what is never a real number here, though numpy would convert some of it (True -> 1.0,
@@ -36,6 +36,8 @@ def real_array(name: str, x) -> np.ndarray:
     ...
     ValueError: K_D must be a real number or an array of real numbers, got [1, 'a']
     """
+    if type(x) is np.ndarray and x.dtype.kind == "f":  # the common case, as it is
+        return x.astype(float, copy=False)
     if x is None or isinstance(x, _NOT_REAL):
         raise ValueError(_not_real(name, x))
     try:
@@ -199,4 +201,25 @@ def time_grid(name: str, times, t_final: float, max_points: int) -> np.ndarray:
     if arr[0] < 0 or arr[-1] > t_final or np.any(np.diff(arr) <= 0):
         raise ValueError(f"{name} must increase strictly within [0, t_final = {t_final:g}], "
                          f"got values from {arr.min():g} to {arr.max():g}")
+    return arr
+
+
+def returned(what: str, x, shape: tuple, like: str = "") -> np.ndarray:
+    """A value a callable returned, as a finite float array of exactly ``shape``.
+
+    ``what`` says who returned it ("the controller's tau"); ``like`` what fixes the
+    shape ("the plant's joints"). A scalar is never broadcast to a vector.
+
+    >>> returned("the controller's tau", 1.0, (2,), "one per joint")
+    Traceback (most recent call last):
+    ...
+    ValueError: the controller's tau must have shape (2,) (one per joint), got a scalar 1.0
+    """
+    arr = real_array(what, x)
+    if arr.shape != shape:
+        got = f"a scalar {_show(x)}" if arr.ndim == 0 else f"shape {arr.shape}"
+        why = f" ({like})" if like else ""
+        raise ValueError(f"{what} must have shape {shape}{why}, got {got}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what} must be finite, got {arr}")
     return arr

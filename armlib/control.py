@@ -31,6 +31,8 @@ class _SlidingAdaptive:
 
     #: names of the gain matrices, in the order the fused code takes them
     gain_names: tuple = ("Lambda", "P")
+    #: the law needs (q_d, q'_d, q''_d): simulate refuses to run it without a reference
+    needs_reference = True
 
     def __init__(self, model, Lambda, P, a_hat0=None, adapt: bool = True, bounds=None):
         if not hasattr(model, "regressor") or not hasattr(model, "n_params"):

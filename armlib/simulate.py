@@ -27,7 +27,7 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from . import fast
-from .checks import integer, positive_or_inf, positive_scalar, time_grid, tolerance, vector
+from .checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
 
@@ -134,18 +134,18 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     non-finite value (the first one ends the run), or when the solver gives up.
     Solver warnings are turned into that error, never printed.
     """
-    n = plant.n
+    n = _check_pieces(plant, controller, reference, disturbance)
     t_final = positive_scalar("t_final", t_final)
     q0 = vector("q0", q0, n)
     dq0 = np.zeros(n) if dq0 is None else vector("dq0", dq0, n)
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
-    if reference is not None and getattr(reference, "n", n) != n:
-        raise ValueError(f"reference has {reference.n} joints, the plant {n}")
     t_eval, method, rtol, atol, max_step = _solver_arguments(
         t_final, n_out, t_eval, method, rtol, atol, max_step, controller, 2 * n + z0.shape[0])
     max_nfev = integer("max_nfev", max_nfev, 1)
     max_seconds = positive_or_inf("max_seconds", max_seconds)
+    fused = flag("fused", fused)
     nz = z0.shape[0]
+    desired = _reference_on(reference, t_eval, n)  # (q_d, q'_d, q''_d) on the grid, checked finite
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
 
@@ -157,6 +157,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         return np.concatenate((dq, forward(q, dq, tau), dz))
 
     x0 = np.concatenate((q0, dq0, z0))
+    _probe(controller, disturbance, reference, n, q0, dq0, z0)
     loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
     if loop is not None:
         _check_fused(loop, generic, x0, t_final)
@@ -170,10 +171,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         pieces = (n, plant, controller, ref_at, disturbance)
         raise _failure(stop, t_final, method, pieces, q0) from stop.__cause__
     q, dq, z = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
-    if reference is not None:
-        q_d, dq_d, ddq_d = reference.evaluate(t_grid)
-    else:
-        q_d = dq_d = ddq_d = None
+    q_d, dq_d, ddq_d = desired  # t_grid is t_eval
     if loop is not None:
         tau = loop.tau(t_grid, X)
     else:
@@ -183,6 +181,86 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
     return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
                      ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
+
+
+def _check_pieces(plant, controller, reference, disturbance) -> int:
+    """The loop's pieces fit together: the plant's n, the controller's n, a reference
+    where the controller needs one (and of the plant's n). Returns n."""
+    n = getattr(plant, "n", None)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or not hasattr(plant, "forward"):
+        raise ValueError(f"plant must provide n (its joints) and forward(q, dq, tau), got {plant!r}")
+    if not callable(controller):
+        raise ValueError(f"controller must be callable as controller(t, q, dq, z, ref), got {controller!r}")
+    n_c = getattr(controller, "n", n)
+    if n_c != n:
+        raise ValueError(f"controller is built for {n_c} joints (controller.n), the plant has {n}")
+    if reference is None:
+        if getattr(controller, "needs_reference", False):
+            raise ValueError(f"{type(controller).__name__} tracks a reference: pass reference=, e.g. "
+                             f"armlib.Trajectory.constant(q0) to hold q0")
+    else:
+        if not (callable(reference) and hasattr(reference, "evaluate")):
+            raise ValueError("reference must be callable as reference(t) -> (q_d, q'_d, q''_d) and provide "
+                             f"evaluate(times), like armlib.Trajectory; got {reference!r}")
+        if getattr(reference, "n", n) != n:
+            raise ValueError(f"reference has {reference.n} joints, the plant {n}")
+    if disturbance is not None and not callable(disturbance):
+        raise ValueError(f"disturbance must be callable as disturbance(t, q, dq), got {disturbance!r}")
+    return int(n)
+
+
+def _reference_on(reference, times, n):
+    """(q_d, q'_d, q''_d) on ``times`` (each len(times) x n), or (None,) * 3; a reference
+    that is not finite there is a ValueError saying where."""
+    if reference is None:
+        return None, None, None
+    try:
+        with np.errstate(all="ignore"):
+            values = tuple(np.asarray(v, dtype=float) for v in reference.evaluate(times))
+    except (ArithmeticError, ValueError) as exc:
+        raise ValueError(f"reference cannot be evaluated on [0, {times[-1]:g}] s: {exc}") from exc
+    for name, v in zip(("q_d", "q'_d", "q''_d"), values):
+        if v.shape != (times.shape[0], n):
+            raise ValueError(f"reference.evaluate must return {name} of shape {(times.shape[0], n)}, "
+                             f"got {v.shape}")
+        if not np.isfinite(v).all():
+            i = int(np.argmax(~np.isfinite(v).all(axis=1)))
+            raise ValueError(f"reference is not finite on [0, {times[-1]:g}] s: {name}({times[i]:g}) = {v[i]}")
+    return values
+
+
+def _probe(controller, disturbance, reference, n, q0, dq0, z0):
+    """Call the controller (and the disturbance) once at t = 0 and check what they return:
+    (tau, dz) with tau of the plant's size and dz of z0's size, a torque of the plant's size.
+    A mismatch is a ValueError here, not an error deep inside the solver (or a silent cut)."""
+    ref = None
+    if reference is not None:
+        try:
+            ref = reference(0.0)
+        except (ArithmeticError, ValueError) as exc:
+            raise ValueError(f"reference is not finite at t = 0: {exc}") from exc
+        if not (isinstance(ref, (tuple, list)) and len(ref) == 3):
+            raise ValueError(f"reference(t) must return (q_d, q'_d, q''_d), got {ref!r}")
+        ref = tuple(returned(f"reference(0)'s {name}", v, (n,), "one per joint")
+                    for name, v in zip(("q_d", "q'_d", "q''_d"), ref))
+    try:
+        with np.errstate(all="ignore"):
+            out = controller(0.0, q0.copy(), dq0.copy(), z0.copy(), ref)
+    except TypeError as exc:
+        if ref is None:
+            raise ValueError(f"the controller fails with reference=None ({exc}): does it track a "
+                             "reference? Pass reference=") from exc
+        raise
+    if not (isinstance(out, (tuple, list)) and len(out) == 2):
+        got = f"an array of shape {np.shape(out)}" if isinstance(out, np.ndarray) else repr(out)
+        raise ValueError(f"the controller must return a pair (tau, dz), got {got} (a controller "
+                         "without a state returns (tau, z), z being empty)")
+    returned("the controller's tau", out[0], (n,), "one torque per joint of the plant")
+    returned("the controller's dz", out[1], z0.shape, "like controller.z0")
+    if disturbance is not None:
+        with np.errstate(all="ignore"):
+            w = disturbance(0.0, q0.copy(), dq0.copy())
+        returned("the disturbance", w, (n,), "one torque per joint of the plant")
 
 
 def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, controller, size):

@@ -199,6 +199,100 @@ def test_max_step_is_honoured():
     assert small.nfev >= 2000 > free.nfev
 
 
+def test_an_adaptive_controller_without_a_reference_is_refused():
+    """Case 8 of issue 18: reference=None gave "TypeError: cannot unpack non-iterable NoneType"."""
+    arm = TwoLinkArm()
+    for ctrl in (AdaptiveTracking(arm, 5.0, 10.0, 0.1), AdaptivePD(arm, 5.0, 50.0, 10.0, 0.1)):
+        with pytest.raises(ValueError, match=f"{type(ctrl).__name__} tracks a reference: pass reference="):
+            simulate(arm, ctrl, 1.0, [0, 0])
+
+    def custom(t, q, dq, z, ref):      # a student's law that needs ref but does not say so
+        q_d, dq_d, _ = ref
+        return -10 * (q - q_d) - dq, z
+
+    with pytest.raises(ValueError, match="fails with reference=None .* Pass reference="):
+        simulate(arm, custom, 1.0, [0, 0])
+
+
+def test_a_controller_for_another_arm_is_refused():
+    """Case 9: a controller built for 2 joints on a 3-link plant gave a numpy matmul error."""
+    arm3 = PlanarArm([1, 1, 1], [1, 1, 1], [0.5, 0.5, 0.5], [0.1, 0.1, 0.1])
+    ctrl = AdaptiveTracking(TwoLinkArm(), 5.0, 10.0, 0.1)
+    with pytest.raises(ValueError, match=r"controller is built for 2 joints \(controller.n\), the plant has 3"):
+        simulate(arm3, ctrl, 1.0, [0, 0, 0], reference=Trajectory.constant([0, 0, 0]))
+    pend = Pendulum(1.0, 0.1, 1.0)
+    with pytest.raises(ValueError, match="built for 2 joints .* plant has 1"):
+        simulate(pend, ctrl, 1.0, [0.0], reference=Trajectory.constant([0.0]))
+
+
+@pytest.mark.parametrize("law, match", [
+    (lambda t, q, dq, z, r: (1.0, z), r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
+    (lambda t, q, dq, z, r: np.ones(2), r"must return a pair \(tau, dz\), got an array of shape \(2,\)"),
+    (lambda t, q, dq, z, r: (np.ones(3), z), r"tau must have shape \(2,\).*got shape \(3,\)"),
+    (lambda t, q, dq, z, r: (np.ones((2, 1)), z), r"tau must have shape \(2,\).*got shape \(2, 1\)"),
+    (lambda t, q, dq, z, r: (np.ones(2), np.ones(3)), r"dz must have shape \(0,\) \(like controller.z0\)"),
+    (lambda t, q, dq, z, r: (np.ones(2),), r"must return a pair"),
+    (lambda t, q, dq, z, r: (np.ones(2), z, 0), r"must return a pair"),
+    (lambda t, q, dq, z, r: ([np.nan, 0.0], z), r"tau must be finite"),
+    (lambda t, q, dq, z, r: (["1", "2"], z), r"tau must be a real number"),
+])
+def test_what_a_controller_returns_is_checked_at_t0(law, match):
+    """Case 10: a wrong shape, a scalar or tau without dz failed deep in the solver or was cut."""
+    with pytest.raises(ValueError, match=match):
+        simulate(TwoLinkArm(), law, 1.0, [0, 0])
+
+
+def test_the_adaptive_state_derivative_is_checked_too():
+    arm = TwoLinkArm()
+    inner = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+
+    class Cut:
+        z0 = inner.z0
+
+        def __call__(self, *args):
+            tau, da = inner(*args)
+            return tau, da[:4]
+
+    with pytest.raises(ValueError, match=r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4,\)"):
+        simulate(arm, Cut(), 1.0, [0, 0], reference=Trajectory.problem2())
+
+
+@pytest.mark.parametrize("dist, match", [
+    (lambda t, q, dq: np.ones(3), r"disturbance must have shape \(2,\).*got shape \(3,\)"),
+    (lambda t, q, dq: 0.5, r"disturbance must have shape \(2,\).*got a scalar"),
+    (lambda t, q, dq: None, r"disturbance must be a real number"),
+    (np.ones(2), "disturbance must be callable"),
+])
+def test_what_a_disturbance_returns_is_checked_at_t0(dist, match):
+    arm = TwoLinkArm()
+    with pytest.raises(ValueError, match=match):
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 1.0, [0, 0], reference=Trajectory.problem2(),
+                 disturbance=dist)
+
+
+def test_the_pieces_themselves_are_checked():
+    arm = TwoLinkArm()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    with pytest.raises(ValueError, match="plant must provide n"):
+        simulate(object(), ctrl, 1.0, [0, 0])
+    with pytest.raises(ValueError, match="controller must be callable"):
+        simulate(arm, "AdaptiveTracking", 1.0, [0, 0])
+    with pytest.raises(ValueError, match="reference must be callable .* evaluate"):
+        simulate(arm, ctrl, 1.0, [0, 0], reference=lambda t: (np.zeros(2),) * 3)
+    with pytest.raises(ValueError, match="fused must be True or False"):
+        simulate(arm, ctrl, 1.0, [0, 0], reference=Trajectory.problem2(), fused="no")
+
+
+def test_a_reference_that_is_not_finite_is_reported_as_such():
+    """Case 14, second half: 1/t at t = 0 gave ZeroDivisionError from generated code."""
+    arm = TwoLinkArm()
+    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+    t = sp.Symbol("t", real=True)
+    for exprs, where in (([1 / t, 0 * t], "0"), ([sp.sqrt(1 - t), 0 * t], "1.1"), ([sp.log(t - 0.5), 0 * t], "0")):
+        with pytest.raises(ValueError, match=rf"reference is not finite .*\({where}\)|reference is not finite at t = 0"):
+            simulate(arm, ctrl, 2.0, [0, 0], reference=Trajectory(exprs), n_out=21)
+
+
 def test_trajectory_rejects_foreign_symbols():
     with pytest.raises(ValueError, match="depend on t only"):
         Trajectory([sp.Symbol("x")])
