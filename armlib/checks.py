@@ -3,10 +3,12 @@ naming the argument, never a wrong number."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar", "flag", "integer",
-           "tolerance", "positive_or_inf", "time_grid"]
+           "tolerance", "positive_or_inf", "time_grid", "returned"]
 
 
 #: what is never a real number here, though numpy would convert some of it (True -> 1.0,
@@ -17,6 +19,10 @@ _NOT_REAL = (str, bytes, bool, np.bool_, complex, np.complexfloating)
 def _show(x, limit: int = 60) -> str:
     text = repr(x)
     return text if len(text) <= limit else text[:limit - 5] + " ...)"
+
+
+def _not_real(name, x) -> str:
+    return f"{name} must be a real number or an array of real numbers, got {_show(x)}"
 
 
 def real_array(name: str, x) -> np.ndarray:
@@ -30,22 +36,23 @@ def real_array(name: str, x) -> np.ndarray:
     ...
     ValueError: K_D must be a real number or an array of real numbers, got [1, 'a']
     """
-    message = f"{name} must be a real number or an array of real numbers, got {_show(x)}"
+    if type(x) is np.ndarray and x.dtype.kind == "f":  # the common case, as it is
+        return x.astype(float, copy=False)
     if x is None or isinstance(x, _NOT_REAL):
-        raise ValueError(message)
+        raise ValueError(_not_real(name, x))
     try:
         arr = np.asarray(x)
     except (TypeError, ValueError) as exc:  # e.g. a ragged nest of lists
-        raise ValueError(message) from exc
+        raise ValueError(_not_real(name, x)) from exc
     if arr.dtype.kind == "O":  # numbers numpy does not know (sympy, Fraction) or anything else
         if any(e is None or isinstance(e, _NOT_REAL) for e in arr.flat):
-            raise ValueError(message)
+            raise ValueError(_not_real(name, x))
         try:
             arr = arr.astype(float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(message) from exc
+            raise ValueError(_not_real(name, x)) from exc
     elif arr.dtype.kind not in "iuf":  # bool, complex, strings, dates, records
-        raise ValueError(message)
+        raise ValueError(_not_real(name, x))
     return arr.astype(float, copy=False)
 
 
@@ -79,11 +86,13 @@ def positive_vector(name: str, x, n: int | None = None, *, allow_zero: bool = Fa
 
 def finite_scalar(name: str, x) -> float:
     """``x`` as a finite float; strings, None, bools, complex numbers and arrays are refused."""
-    arr = real_array(name, x)
-    if arr.ndim != 0:
-        raise ValueError(f"{name} must be a single real number, got an array of shape {arr.shape}")
-    x = float(arr)
-    if not np.isfinite(x):
+    if type(x) is not float and type(x) is not int:  # (bool is not int here; floats are the common case)
+        arr = real_array(name, x)
+        if arr.ndim != 0:
+            raise ValueError(f"{name} must be a single real number, got an array of shape {arr.shape}")
+        x = arr
+    x = float(x)
+    if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
     return x
 
@@ -160,13 +169,14 @@ def tolerance(name: str, x, *, lowest: float = 0.0, highest: float = 0.1, size: 
     """
     if size is not None and np.ndim(x) == 1:
         arr = vector(name, x, size)
+        bad = np.any(arr <= lowest if lowest == 0 else arr < lowest) or np.any(arr > highest)
     else:
-        arr = np.array(finite_scalar(name, x))
-    low = arr <= lowest if lowest == 0 else arr < lowest
-    if np.any(low) or np.any(arr > highest):
+        arr = finite_scalar(name, x)
+        bad = (arr <= lowest if lowest == 0 else arr < lowest) or arr > highest
+    if bad:
         floor = "> 0" if lowest == 0 else f">= {lowest:.3g}"
-        raise ValueError(f"{name} must be {floor} and <= {highest:g}, got {x!r}")
-    return float(arr) if arr.ndim == 0 else arr
+        raise ValueError(f"{name} must be {floor} and <= {highest:g}, got {_show(x)}")
+    return arr
 
 
 def positive_or_inf(name: str, x) -> float:
@@ -175,8 +185,8 @@ def positive_or_inf(name: str, x) -> float:
     >>> positive_or_inf("max_step", float("inf"))
     inf
     """
-    arr = real_array(name, x)
-    if arr.ndim != 0 or np.isnan(arr) or arr <= 0:
+    arr = x if type(x) is float else real_array(name, x)
+    if np.ndim(arr) != 0 or not arr > 0:  # (NaN is not > 0)
         raise ValueError(f"{name} must be positive (or inf for no limit), got {_show(x)}")
     return float(arr)
 
@@ -191,4 +201,25 @@ def time_grid(name: str, times, t_final: float, max_points: int) -> np.ndarray:
     if arr[0] < 0 or arr[-1] > t_final or np.any(np.diff(arr) <= 0):
         raise ValueError(f"{name} must increase strictly within [0, t_final = {t_final:g}], "
                          f"got values from {arr.min():g} to {arr.max():g}")
+    return arr
+
+
+def returned(what: str, x, shape: tuple, like: str = "") -> np.ndarray:
+    """A value a callable returned, as a finite float array of exactly ``shape``.
+
+    ``what`` says who returned it ("the controller's tau"); ``like`` what fixes the
+    shape ("the plant's joints"). A scalar is never broadcast to a vector.
+
+    >>> returned("the controller's tau", 1.0, (2,), "one per joint")
+    Traceback (most recent call last):
+    ...
+    ValueError: the controller's tau must have shape (2,) (one per joint), got a scalar 1.0
+    """
+    arr = real_array(what, x)
+    if arr.shape != shape:
+        got = f"a scalar {_show(x)}" if arr.ndim == 0 else f"shape {arr.shape}"
+        why = f" ({like})" if like else ""
+        raise ValueError(f"{what} must have shape {shape}{why}, got {got}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what} must be finite, got {arr}")
     return arr
