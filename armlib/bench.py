@@ -20,6 +20,11 @@ per move (what the wall time would be on an otherwise idle machine), and
 ``full_draws`` counts the moves that drew the whole figure instead of
 blitting (an axis changed its limits). Target: ``median_ms`` <= 100.
 
+Case "p4-projection-30s": Problem 4's projected transient through ``simulate``,
+whose switching is located as events (:mod:`armlib.events`), against the same
+fused right-hand side integrated straight through the switching (see
+:func:`p4_case`).
+
 Prints one JSON line per case.
 """
 
@@ -137,6 +142,49 @@ def p2_case() -> dict:
 
 
 # ----------------------------------------------------------------------------
+# Problem 4: the projection's switching located as events, against integrating through it
+def p4_case(rtol: float = 1e-8) -> dict:
+    """Case "p4-projection-30s": the chapter's transient (J = 1, b = 0.2, mgl = 3,
+    q_d = sin t + 0.5 sin 2.3t, a^(0) = (0, 0, 8), bounds (0, 0, 1), 30 s, 3001
+    points, DOP853 at rtol 1e-8). ``events_ms`` is ``simulate`` (armlib.events);
+    ``inline_ms`` integrates the same fused, projected right-hand side straight
+    through the switching with ``solve_ivp``, as simulate did before. Both report
+    nfev and how far the returned estimate leaves the set."""
+    from . import AdaptiveTracking, Pendulum, Trajectory, fast, simulate
+    from .projection import _excursion
+
+    pend, ref = Pendulum(J=1.0, b=0.2, mgl=3.0), Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
+    lower = np.array([0.0, 0.0, 1.0])
+    ctrl = AdaptiveTracking(pend, Lambda=1.0, K_D=2.0, P=np.diag([5.0, 5.0, 20.0]),
+                            a_hat0=[0.0, 0.0, 8.0], bounds=(lower, None))
+    t_eval = np.linspace(0.0, 30.0, 3001)
+    x0 = np.concatenate(([0.0, 0.0], ctrl.z0))
+    opts = {"method": "DOP853", "rtol": rtol, "atol": rtol / 100}
+
+    def events_run():
+        res = simulate(pend, ctrl, 30.0, [0.0], reference=ref, t_eval=t_eval, **opts)
+        return res.a_hat, res.nfev
+
+    def inline_run():
+        loop = fast.compile_closed_loop(pend, ctrl, ref)
+        sol = solve_ivp(loop.rhs, (0.0, 30.0), x0, t_eval=t_eval, **opts)
+        return sol.y[2:].T, sol.nfev
+
+    events_run()  # the fused code is generated once
+    ev_ms, in_ms = [], []
+    for _ in range(REPEATS):
+        dt, (a_ev, n_ev) = _timed(events_run)
+        ev_ms.append(dt)
+        dt, (a_in, n_in) = _timed(inline_run)
+        in_ms.append(dt)
+    e, i = statistics.median(ev_ms), statistics.median(in_ms)
+    worst = (lambda a: max(_excursion(row, lower, None) for row in a))
+    return {"case": "p4-projection-30s", "events_ms": round(e, 2), "inline_ms": round(i, 2),
+            "events_over_inline": round(e / i, 2), "events_nfev": int(n_ev), "inline_nfev": int(n_in),
+            "events_excursion": worst(a_ev), "inline_excursion": worst(a_in)}
+
+
+# ----------------------------------------------------------------------------
 # slider latency, per chapter
 NOTEBOOKS = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
 SLIDER_MOVES, SLIDER_TARGET_MS = 10, 100.0
@@ -200,6 +248,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if "--sliders-only" not in argv:
         print(json.dumps(p2_case()), flush=True)
+        print(json.dumps(p4_case()), flush=True)
     if "--no-sliders" not in argv:
         slider_cases()
     return 0

@@ -89,13 +89,21 @@ class _SlidingAdaptive:
         da = -(G["P"] @ (Y.T @ s))
         return tau, da
 
-    def __call__(self, t, q, dq, z, ref):
+    def nominal(self, t, q, dq, z, ref):
+        """(tau, u): the law with the nominal update u = -P Y^T s, not projected.
+
+        ``armlib.simulate`` integrates a projected law on this and locates the
+        projection's switching itself (:mod:`armlib.events`)."""
         a_hat = z if self.adapt else self._a_fixed
         tau, da = self._law(q, dq, a_hat, ref, self.model.regressor, self.gains)
+        return tau, (da if self.adapt else z)
+
+    def __call__(self, t, q, dq, z, ref):
+        tau, da = self.nominal(t, q, dq, z, ref)
         if self.adapt and self.bounds is not None:
             # armlib.projection.project's law; the bounds were checked in __init__
             da = _project(z, da, *self.bounds)
-        return tau, (da if self.adapt else z)
+        return tau, da
 
     def sliding(self, q_tilde, dq_tilde):
         """s = q~' + Lambda q~ on arrays of shape (N, n)."""

@@ -42,8 +42,12 @@ class FusedLoop:
     n: int
     bounds: tuple | None = None  # (lower, upper or None): project a^' as the controller does
 
+    def nominal(self, t, x):
+        """The right-hand side with the nominal update u = -P Y^T s (no projection)."""
+        return self.f_rhs(t, *x.tolist(), *self.extra)
+
     def rhs(self, t, x):
-        d = self.f_rhs(t, *x.tolist(), *self.extra)
+        d = self.nominal(t, x)
         if self.bounds is not None:
             i = 2 * self.n
             d[i:] = _project(x[i:], np.array(d[i:]), *self.bounds).tolist()
@@ -106,14 +110,15 @@ def compile_closed_loop(plant, controller, reference):
     """A :class:`FusedLoop` for this plant, controller and reference, or None.
 
     None when the plant, the model or the trajectory has no symbolic form, or
-    when the controller's ``__call__`` is not the shared one (a subclass that
-    changes the loop in ``__call__`` is honoured by the generic loop).
+    when the controller's ``__call__`` or ``nominal`` is not the shared one (a
+    subclass that changes the loop there is honoured by the generic loop).
     """
     from .control import _SlidingAdaptive
 
     if reference is None or not isinstance(controller, _SlidingAdaptive):
         return None
-    if type(controller).__call__ is not _SlidingAdaptive.__call__:
+    kind = type(controller)
+    if kind.__call__ is not _SlidingAdaptive.__call__ or kind.nominal is not _SlidingAdaptive.nominal:
         return None
     model = controller.model
     if not (hasattr(plant, "symbolic_forward") and hasattr(model, "symbolic_regressor")):

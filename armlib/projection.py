@@ -96,10 +96,17 @@ def project(a_hat, u, lower, upper=None, *, tol=None) -> np.ndarray:
     return _project(a_hat, u, lower, upper)
 
 
+def _stopped(a_hat, u, lower, upper):
+    """Where eq:p4-projection stops the update: (on the lower bound with u pointing
+    out, on the upper bound with u pointing out), two boolean arrays."""
+    on_lower = (a_hat <= lower) & (u < 0)
+    if upper is None:
+        return on_lower, np.zeros_like(on_lower)
+    return on_lower, (a_hat >= upper) & (u > 0)
+
+
 def _project(a_hat, u, lower, upper):
     """The law of :func:`project` without the checks, for arrays already checked
     (the controllers check their bounds once and call this in every right-hand side)."""
-    stop = (a_hat <= lower) & (u < 0)
-    if upper is not None:
-        stop |= (a_hat >= upper) & (u > 0)
-    return np.where(stop, 0.0, u)
+    on_lower, on_upper = _stopped(a_hat, u, lower, upper)
+    return np.where(on_lower | on_upper, 0.0, u)

@@ -9,9 +9,9 @@ compiled code (``scipy.integrate.odeint``): per right-hand-side call it costs
 about a tenth of ``solve_ivp``'s Python stepping, which matters because every
 slider move re-runs a simulation. Any ``scipy.integrate.solve_ivp`` method name
 ("RK45", "DOP853", "LSODA", "Radau", ...) is accepted too. A controller with
-parameter projection (``controller.bounds``) has a discontinuous right-hand
-side, on which LSODA's multistep error control gives up ("excess work"); for
-those the default is the one-step DOP853. When plant,
+parameter projection (``controller.bounds``) switches its update; the
+switching is located as events (:mod:`armlib.events`), between which the
+solver, by default the one-step DOP853, sees a smooth right-hand side. When plant,
 controller and trajectory all have a symbolic form, the right-hand side is the
 fused code of :mod:`armlib.fast`, checked against the generic loop first.
 """
@@ -19,11 +19,12 @@ fused code of :mod:`armlib.fast`, checked against the generic loop first.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from scipy.integrate import odeint, solve_ivp
 
-from . import fast
+from . import events, fast
 from .checks import positive_scalar, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError"]
@@ -113,10 +114,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
     reached = [0.0]  # the latest time the solver asked about, for the error message
+    # a projected law runs on its nominal update; armlib.events locates the switching
+    bounds = events.switching_bounds(controller)
+    law = controller if bounds is None else controller.nominal
 
     def generic(t, x):
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
-        tau, dz = controller(t, q, dq, z, ref_at(t))
+        tau, dz = law(t, q, dq, z, ref_at(t))
         if disturbance is not None:
             tau = tau + disturbance(t, q, dq)
         return np.concatenate((dq, forward(q, dq, tau), dz))
@@ -125,22 +129,25 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         method = "DOP853" if getattr(controller, "bounds", None) is not None else "odeint"
     x0 = np.concatenate((q0, dq0, z0))
     loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
+    f = generic if loop is None else loop.rhs if bounds is None else loop.nominal
     if loop is not None:
-        _check_fused(loop, generic, x0, t_final)
-    f = loop.rhs if loop is not None else generic
+        _check_fused(f, generic, x0, t_final)
 
     def rhs(t, x):
         if t > reached[0]:
             reached[0] = t
         return f(t, x)
 
+    sol = None
     with np.errstate(over="raise", invalid="raise"):
         try:
-            if method == "odeint":
+            if method == "odeint" and bounds is None:
                 t_grid, X, nfev = _odeint(rhs, x0, t_eval, t_final, rtol, atol, max_step, reached)
             else:
-                sol = solve_ivp(rhs, (0.0, t_final), x0, method=method, t_eval=t_eval,
-                                rtol=rtol, atol=atol, max_step=max_step)
+                ivp = solve_ivp if bounds is None else partial(events.solve_projected,
+                                                               z_start=2 * n, bounds=bounds)
+                sol = ivp(rhs, (0.0, t_final), x0, method=method, t_eval=t_eval,
+                          rtol=rtol, atol=atol, max_step=max_step)
                 if sol.status != 0 or sol.t.shape[0] != t_eval.shape[0]:
                     raise SimulationError(reached[0], t_final, sol.message)
                 t_grid, X, nfev = sol.t, sol.y.T, int(sol.nfev)
@@ -161,7 +168,8 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             ref = None if q_d is None else (q_d[i], dq_d[i], ddq_d[i])
             tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
     return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
-                     ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
+                     ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method,
+                                                      "switches": getattr(sol, "switches", None)})
 
 
 def _odeint(rhs, x0, t_eval, t_final, rtol, atol, max_step, reached):
@@ -176,11 +184,11 @@ def _odeint(rhs, x0, t_eval, t_final, rtol, atol, max_step, reached):
     return t_eval, X, int(info["nfe"][-1])
 
 
-def _check_fused(loop, generic, x0, t_final):
+def _check_fused(fused_rhs, generic, x0, t_final):
     """The fused right-hand side must equal the generic loop (at two states)."""
     rng = np.random.default_rng(0)
     for t, x in ((0.0, x0), (0.37 * t_final, x0 + 0.1 * rng.standard_normal(x0.shape))):
-        a = np.asarray(loop.rhs(t, x), float)
+        a = np.asarray(fused_rhs(t, x), float)
         b = generic(t, x)
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
             raise RuntimeError(f"armlib.fast: fused right-hand side disagrees with the generic loop "

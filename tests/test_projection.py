@@ -124,7 +124,7 @@ def test_controller_rejects_bad_bounds(kw, match):
 
 def test_projected_run_stays_in_the_set_and_tracks():
     """From a^(0) = [0, 0, 8] the free estimate leaves {a1, a2 >= 0, a3 >= 1}; the projected
-    one stays in it up to the integrator's overshoot and the tracking error still decays."""
+    one stays in it (armlib.events locates the switching) and the tracking error still decays."""
     ref = Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
     lower = np.array([0.0, 0.0, 1.0])
     runs = {}
@@ -135,9 +135,7 @@ def test_projected_run_stays_in_the_set_and_tracks():
     free, proj = runs["free"], runs["projected"]
     assert free.a_hat[:, 1].min() < -0.5 and free.a_hat[:, 2].min() < lower[2] - 0.5
     worst = np.max(lower - proj.a_hat)
-    # the step that crosses a bound carries the nominal update for part of the step, and
-    # the embedded error estimate hardly sees that kink: the overshoot is tens of rtol
-    assert worst <= 100 * 1e-8, worst
+    assert worst <= 1e-10, worst
     assert np.abs(proj.q_tilde[-400:]).max() < 5e-3
     # the Lyapunov function never increases along the projected run
     s = proj.s[:, 0]

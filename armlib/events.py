@@ -1,0 +1,252 @@
+"""The projection's switching located as solver events (Problem 4, eq:p4-projection).
+
+Integrated as one discontinuous right-hand side, the projected update of
+:mod:`armlib.projection` lets a step that crosses a bound carry the nominal
+update past it, and the estimate ends the step outside the set by a multiple
+of the tolerance. Here every component of the estimate is instead, between two
+switches, either
+
+* *free*: a^'_i = u_i, the nominal update, a smooth right-hand side; or
+* *held*: a^'_i = 0, with a^_i exactly on its bound,
+
+so that the solver only ever integrates smooth right-hand sides. A free
+component that reaches its bound is stopped there (its value set to the bound)
+and held; a held one is released when u_i points back into the set. The
+distance of every free component to its bound, and the nominal update of every
+held one, are checked at every step end and every output time, so no returned
+estimate lies outside the set (beyond the rounding of the root's location). A
+switch is located by ``scipy.optimize.brentq`` on the step's dense output, as
+``solve_ivp`` locates its events.
+
+:func:`solve_projected` returns what ``solve_ivp`` returns (``t``, ``y``,
+``status``, ``message``, ``nfev``) and the list of switches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.integrate
+from scipy.optimize import brentq
+
+from .projection import _bounds, _stopped
+
+__all__ = ["ProjectedSolution", "Switch", "solve_projected", "switching_bounds"]
+
+_EPS = np.finfo(float).eps
+_RELEASE_XTOL = 1e-12
+
+
+@dataclass(frozen=True)
+class Switch:
+    """At time ``t`` component ``i`` of the estimate was stopped at its
+    ``bound`` ("lower" or "upper"; ``kind == "hold"``) or released from it
+    (``kind == "release"``)."""
+
+    t: float
+    i: int
+    kind: str
+    bound: str
+
+
+@dataclass
+class ProjectedSolution:
+    """What ``solve_ivp`` returns, as far as armlib uses it, and the switches."""
+
+    t: np.ndarray
+    y: np.ndarray
+    status: int
+    message: str
+    nfev: int
+    switches: list = field(default_factory=list)
+
+
+def switching_bounds(controller):
+    """``controller.bounds`` when its projection is to be integrated here (an
+    adapting controller with a ``nominal`` law), else None."""
+    if not (getattr(controller, "adapt", False) and hasattr(controller, "nominal")):
+        return None
+    return getattr(controller, "bounds", None)
+
+
+def _solver_class(method):
+    cls = getattr(scipy.integrate, method, None) if isinstance(method, str) else None
+    if not (isinstance(cls, type) and issubclass(cls, scipy.integrate.OdeSolver)):
+        raise ValueError(f"method must name a solve_ivp method (e.g. 'DOP853') to locate the "
+                         f"projection's switching, got {method!r}")
+    return cls
+
+
+def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: str = "DOP853",
+                    rtol: float = 1e-3, atol: float = 1e-6, max_step: float = np.inf,
+                    max_switches: int = 100_000) -> ProjectedSolution:
+    """Integrate ``y' = fun(t, y)`` with ``y[z_start:z_start + p]`` projected onto the box.
+
+    ``fun`` returns the *nominal* derivative (the unprojected update u in the
+    estimate's components); ``bounds = (lower, upper or None)`` as for
+    :func:`armlib.projection.project`, of length p. ``y0``'s estimate must lie in
+    the box. Components start held where the law stops them at ``t_span[0]``.
+    Output on ``t_eval`` (increasing, within ``t_span``); ``status`` is 0 on
+    success and -1 when the solver failed or more than ``max_switches`` switches
+    were needed (the message says which).
+    """
+    cls = _solver_class(method)
+    y = np.array(y0, dtype=float)
+    t0, t_end = float(t_span[0]), float(t_span[1])
+    p = np.atleast_1d(np.asarray(bounds[0], dtype=float)).shape[0]
+    lower, upper = _bounds(bounds[0], bounds[1], p)
+    upper = np.full(p, np.inf) if upper is None else upper
+    zi = z_start + np.arange(p)
+    if zi[-1] >= y.shape[0]:
+        raise ValueError(f"the estimate y[{z_start}:{z_start + p}] does not fit in a state of "
+                         f"length {y.shape[0]}")
+    t_eval = np.asarray(t_eval, dtype=float)
+    calls = [0]
+
+    def nominal(t, x):
+        calls[0] += 1
+        return np.array(fun(t, x), dtype=float)
+
+    u0 = nominal(t0, y)[zi]
+    held_lo, held_hi = _stopped(y[zi], u0, lower, upper)
+    y[zi] = np.where(held_lo, lower, np.where(held_hi, upper, y[zi]))
+    out = np.empty((y.shape[0], t_eval.shape[0]))
+    k = int(np.searchsorted(t_eval, t0, side="right"))
+    out[:, :k] = y[:, None]
+    switches: list[Switch] = []
+    stuck = 0  # switches in a row at one instant
+
+    def done(status, message):
+        return ProjectedSolution(t_eval, out, status, message, calls[0], switches)
+
+    while True:
+        zero = zi[held_lo | held_hi]
+        last = {}
+
+        def rhs(t, x, zero=zero, last=last):
+            d = nominal(t, x)
+            last.update(t=t, y=x, u=d[zi])
+            d[zero] = 0.0
+            return d
+
+        solver = cls(rhs, t0, y, t_end, rtol=rtol, atol=atol, max_step=max_step)
+        u_old = last["u"] if last.get("t") == t0 else nominal(t0, y)[zi]
+        event = None
+        while event is None:
+            message = solver.step()
+            if solver.status == "failed":
+                return done(-1, f"{method} failed at t = {solver.t:.6g}: {message}")
+            t_old, t_new = solver.t_old, solver.t
+            if last.get("t") == t_new and last.get("y") is solver.y:
+                u_new = last["u"]  # the step's last call (FSAL for Runge-Kutta)
+            else:
+                u_new = nominal(t_new, solver.y)[zi]
+            m = int(np.searchsorted(t_eval, t_new, side="right"))
+            sol = solver.dense_output() if m > k else None
+            checks = t_eval[k:m] if m > k and t_eval[m - 1] == t_new else np.append(t_eval[k:m], t_new)
+            Y = sol(checks) if sol is not None else solver.y[:, None]
+            if sol is None:
+                sol = _Lazy(solver)
+            # the nominal update at the same times, if any component is held (its
+            # steps can be long: a held estimate does not limit them)
+            U = [nominal(tc, Y[:, j])[zi] for j, tc in enumerate(checks[:-1])] if zero.size else []
+            U = np.column_stack([*U, u_new])
+            event = _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi,
+                                 t_old, checks, Y[zi], u_old, U)
+            if event is None:
+                out[:, k:m] = Y[:, :m - k]
+                k, u_old = m, u_new
+                if solver.status == "finished":
+                    return done(0, "The solver successfully reached the end of the integration interval.")
+        t_s, i, kind, side = event
+        m = int(np.searchsorted(t_eval, t_s, side="right"))
+        if m > k:
+            out[:, k:m] = sol(t_eval[k:m])
+            k = m
+        y = np.array(sol(t_s), dtype=float)
+        # the switch's root is located to rounding; the bounds hold exactly
+        y[zi] = np.clip(y[zi], lower, upper)
+        if kind == "hold":
+            held_lo[i], held_hi[i] = side == "lower", side == "upper"
+            y[zi[i]] = lower[i] if side == "lower" else upper[i]
+        else:
+            held_lo[i] = held_hi[i] = False
+        switches.append(Switch(float(t_s), int(i), kind, side))
+        stuck = stuck + 1 if t_s == t0 else 0
+        if stuck > p:  # each component can switch at most once without time advancing
+            return done(-1, f"the projection switched {stuck} times at t = {t_s:.6g} without advancing")
+        if len(switches) > max_switches:
+            return done(-1, f"the projection switched more than {max_switches} times "
+                            f"(chattering on a bound?), the last at t = {t_s:.6g}")
+        t0 = t_s
+        if t0 >= t_end:
+            out[:, k:] = y[:, None]
+            return done(0, "The solver successfully reached the end of the integration interval.")
+
+
+class _Lazy:
+    """The step's dense output, made only if an event needs it."""
+
+    def __init__(self, solver):
+        self._solver, self._sol = solver, None
+
+    def __call__(self, t):
+        if self._sol is None:
+            self._sol = self._solver.dense_output()
+        return self._sol(t)
+
+
+def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, u_old, U):
+    """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None.
+
+    ``A`` and ``U`` hold the estimate and the nominal update at the times
+    ``checks`` (the step's output times and its end), ``u_old`` the update at
+    ``t_old``; ``U`` has only its last column when no component is held.
+    """
+    found = []
+    held = held_lo | held_hi
+    gap = np.minimum(A - lower[:, None], upper[:, None] - A)
+    out = ~held[:, None] & (gap < 0)
+    if out.any():  # a free component crossed its bound
+        j = int(np.flatnonzero(out.any(axis=0))[0])
+        left, right = (checks[j - 1] if j else t_old), checks[j]
+        for i in np.flatnonzero(out[:, j]):
+            below = A[i, j] < lower[i]
+            bound, sign = (lower[i], 1.0) if below else (upper[i], -1.0)
+
+            def g(t, i=i, bound=bound, sign=sign):
+                return sign * (sol(t)[zi[i]] - bound)
+
+            found.append((_root(g, left, right), int(i), "hold", "lower" if below else "upper"))
+    sign = np.where(held_lo, 1.0, -1.0)  # the sign of u_i that points into the set
+    inward = held[:, None] & (sign[:, None] * U > 0)
+    if inward.any():  # a held component's update turned inward
+        j = int(np.flatnonzero(inward.any(axis=0))[0])
+        left, right = (checks[j - 1] if j else t_old), checks[j]
+        u_left = U[:, j - 1] if j else u_old
+        for i in np.flatnonzero(inward[:, j]):
+
+            def g(t, i=i):
+                return sign[i] * nominal(t, sol(t))[zi[i]]  # < 0 while u_i points out
+
+            start = left  # (a u_i of exactly 0 there is the root)
+            if sign[i] * u_left[i] > 0:  # the interval's start does not bracket: look inside
+                probes = np.linspace(left, right, 9)[1:-1]
+                outward = [t for t in probes if g(t) < 0]
+                start = outward[-1] if outward else None
+            # the release time needs less precision: the estimate does not move while
+            # u_i is near zero, so an error dt in it changes a^ by about u_i' dt^2 / 2
+            t_s = right if start is None else _root(g, start, right, xtol=_RELEASE_XTOL)
+            found.append((t_s, int(i), "release", "lower" if held_lo[i] else "upper"))
+    return min(found) if found else None
+
+
+def _root(g, left, right, xtol=4 * _EPS):
+    """The root of g in [left, right], where g changes sign; ``left`` when g(left)
+    is already zero or on the far side (a rounding-level start)."""
+    g_left, g_right = g(left), g(right)
+    if g_left == 0.0 or np.sign(g_left) == np.sign(g_right):
+        return float(left)
+    # maxiter: u_i can vanish like x|x| (the damping term), which Brent approaches slowly
+    return float(brentq(g, left, right, xtol=xtol, rtol=4 * _EPS, maxiter=500))
