@@ -9,9 +9,9 @@ compiled code (``scipy.integrate.odeint``): per right-hand-side call it costs
 about a tenth of ``solve_ivp``'s Python stepping, which matters because every
 slider move re-runs a simulation. Any ``scipy.integrate.solve_ivp`` method name
 ("RK45", "DOP853", "LSODA", "Radau", ...) is accepted too. A controller with
-parameter projection (``controller.bounds``) has a discontinuous right-hand
-side, on which LSODA's multistep error control gives up ("excess work"); for
-those the default is the one-step DOP853. When plant,
+parameter projection (``controller.bounds``) switches its update; the
+switching is located as events (:mod:`armlib.events`), between which the
+solver, by default the one-step DOP853, sees a smooth right-hand side. When plant,
 controller and trajectory all have a symbolic form, the right-hand side is the
 fused code of :mod:`armlib.fast`, checked against the generic loop first.
 """
@@ -22,11 +22,12 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
-from . import fast
+from . import events, fast
 from .checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
@@ -148,10 +149,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     desired = _reference_on(reference, t_eval, n)  # (q_d, q'_d, q''_d) on the grid, checked finite
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
+    # a projected law runs on its nominal update; armlib.events locates the switching
+    bounds = events.switching_bounds(controller)
+    law = controller if bounds is None else controller.nominal
 
     def generic(t, x):
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
-        tau, dz = controller(t, q, dq, z, ref_at(t))
+        tau, dz = law(t, q, dq, z, ref_at(t))
         if disturbance is not None:
             tau = tau + disturbance(t, q, dq)
         return np.concatenate((dq, forward(q, dq, tau), dz))
@@ -159,12 +163,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     x0 = np.concatenate((q0, dq0, z0))
     _probe(controller, disturbance, reference, n, q0, dq0, z0)
     loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
+    f = generic if loop is None else loop.rhs if bounds is None else loop.nominal
     if loop is not None:
-        _check_fused(loop, generic, x0, t_final)
-    f = loop.rhs if loop is not None else generic
-    solver = (method, x0, t_eval, t_final, rtol, atol, max_step)
+        _check_fused(f, generic, x0, t_final)
+    projected = None if bounds is None else (2 * n, bounds)
+    solver = (method, x0, t_eval, t_final, rtol, atol, max_step, projected)
     try:
-        t_grid, X, nfev = _integrate(_Watch(f, max_nfev, max_seconds), *solver)
+        t_grid, X, nfev, switches = _integrate(_Watch(f, max_nfev, max_seconds), *solver)
     except _Stop as stop:
         if stop.replay:  # where the state went bad: replay, checking every evaluation
             stop = _replay(stop, f, max_nfev, max_seconds, solver)
@@ -180,7 +185,8 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             ref = None if q_d is None else (q_d[i], dq_d[i], ddq_d[i])
             tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
     return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
-                     ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
+                     ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method,
+                                                      "switches": switches})
 
 
 def _check_pieces(plant, controller, reference, disturbance) -> int:
@@ -279,21 +285,31 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
     return t_eval, method, rtol, atol, max_step
 
 
-def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step):
-    """(t, X, nfev) on t_eval from the solver, or :class:`_Stop` saying why it stopped."""
+def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, projected):
+    """(t, X, nfev, switches) on t_eval from the solver, or :class:`_Stop` saying why it
+    stopped. ``projected = (z_start, bounds)``: the estimate x[z_start:] is projected onto
+    the bounds, its switching located by :func:`armlib.events.solve_projected`
+    (``switches`` lists them); None: no projection (``switches`` is None)."""
+    switches = None
     with np.errstate(all="raise", under="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", ODEintWarning)  # its message becomes the SimulationError
-        if method == "odeint":
+        if method == "odeint" and projected is None:
             t_grid, X, nfev = _odeint(watch, x0, t_eval, rtol, atol, max_step)
         else:
-            sol = solve_ivp(watch.rhs, (0.0, t_final), x0, method=method, t_eval=t_eval,
-                            rtol=rtol, atol=atol, max_step=max_step)
+            ivp = solve_ivp if projected is None else partial(
+                events.solve_projected, z_start=projected[0], bounds=projected[1])
+            try:
+                sol = ivp(watch.rhs, (0.0, t_final), x0, method=method, t_eval=t_eval,
+                          rtol=rtol, atol=atol, max_step=max_step)
+            except ArithmeticError as exc:  # in the solver's own arithmetic (its error estimate)
+                raise watch.stop("non-finite", f"{method}: {type(exc).__name__}: {exc}") from exc
             if sol.status != 0 or sol.t.shape[0] != t_eval.shape[0]:
                 raise watch.stop("solver", f"{method}: {sol.message}")
             t_grid, X, nfev = sol.t, sol.y.T, int(sol.nfev)
+            switches = getattr(sol, "switches", None)
     if not math.isfinite(X[-1].sum()):  # LSODA steps on through NaN (and a NaN state stays NaN)
         raise watch.stop("non-finite", "the solver returned a non-finite state")
-    return t_grid, X, nfev
+    return t_grid, X, nfev, switches
 
 
 def _odeint(watch, x0, t_eval, rtol, atol, max_step):
@@ -462,11 +478,11 @@ def _culprit(t, x, pieces) -> str:
     return "the loop is not finite though each piece is (overflow in the fused code?)"
 
 
-def _check_fused(loop, generic, x0, t_final):
+def _check_fused(fused_rhs, generic, x0, t_final):
     """The fused right-hand side must equal the generic loop (at two states)."""
     rng = np.random.default_rng(0)
     for t, x in ((0.0, x0), (0.37 * t_final, x0 + 0.1 * rng.standard_normal(x0.shape))):
-        a = np.asarray(loop.rhs(t, x), float)
+        a = np.asarray(fused_rhs(t, x), float)
         b = generic(t, x)
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
             raise RuntimeError(f"armlib.fast: fused right-hand side disagrees with the generic loop "
