@@ -14,6 +14,13 @@ cached per pattern of zeros.
 :func:`compile_closed_loop` returns None whenever a piece has no symbolic
 form (then the simulator uses the generic loop), and the simulator checks
 the fused right-hand side against the generic one before trusting it.
+
+A controller with no state and no reference whose law is a function of
+(q, q') alone (:class:`armlib.impedance.TwoSpringImpedance`) is fused the
+same way, but only its torque: ``_law`` runs on the controller's symbolic
+model arm, and the plant's own ``forward`` turns the torque into q''.
+A four-link plant has no small symbolic inverse of H, so this keeps the
+generated code short while the law is still evaluated in one call.
 """
 
 from __future__ import annotations
@@ -24,10 +31,10 @@ import numpy as np
 import sympy as sp
 
 from .projection import _project
-from .symbolic import matrix_symbols
+from .symbolic import matrix_symbols, vector_symbols
 from .trajectory import t as t_sym
 
-__all__ = ["compile_closed_loop", "FusedLoop"]
+__all__ = ["compile_closed_loop", "FusedLoop", "FusedTorque"]
 
 _CACHE: dict = {}
 
@@ -52,6 +59,68 @@ class FusedLoop:
     def tau(self, times, X):
         cols = self.f_tau(times, *X.T, *self.extra)
         return np.column_stack([np.broadcast_to(np.asarray(c, float), times.shape) for c in cols])
+
+
+@dataclass
+class FusedTorque:
+    """A compiled torque law tau(q, q') with bound gains, and the plant's forward dynamics."""
+
+    f_math: object
+    f_numpy: object
+    extra: tuple
+    plant: object
+
+    def rhs(self, t, x):
+        n = self.plant.n
+        q, dq = x[:n], x[n:2 * n]
+        tau = np.array(self.f_math(*x[:2 * n].tolist(), *self.extra))
+        return np.concatenate((dq, self.plant.forward(q, dq, tau)))
+
+    def tau(self, times, X):
+        n = self.plant.n
+        cols = self.f_numpy(*X[:, :2 * n].T, *self.extra)
+        return np.column_stack([np.broadcast_to(np.asarray(c, float), times.shape) for c in cols])
+
+
+def _symbols_like(name, value):
+    """Symbols shaped like a gain: a column for a vector, a matrix for a matrix."""
+    value = np.asarray(value)
+    if value.ndim == 1:
+        return vector_symbols(name, value.shape[0])
+    return matrix_symbols(name, *value.shape)
+
+
+def _build_torque(controller):
+    arm = controller.symbolic_model()
+    G = {name: _symbols_like(name, v) for name, v in controller.gains.items()}
+    tau = controller._law(arm.q, arm.dq, arm, G)
+    extra_syms = [s_ for name in controller.gain_names for s_ in G[name]]
+    return [*arm.q, *arm.dq], extra_syms, list(tau)
+
+
+def _torque_loop(plant, controller):
+    """A :class:`FusedTorque` for a stateless law of (q, q'), or None."""
+    key = ("torque", type(controller), controller.structure)
+    if key not in _CACHE:
+        try:
+            _CACHE[key] = _build_torque(controller)
+        except (TypeError, AttributeError, ValueError, sp.SympifyError):
+            _CACHE[key] = None  # the law does not run on symbols: generic loop
+    built = _CACHE[key]
+    if built is None:
+        return None
+    args, extra_syms, tau = built
+    extra = [float(v) for name in controller.gain_names
+             for v in np.asarray(getattr(controller, name), float).ravel()]
+    mask = tuple(v == 0.0 for v in extra)
+    if (key, mask) not in _CACHE:
+        zero = {sym: 0 for sym, z in zip(extra_syms, mask) if z}
+        kept = [sym for sym, z in zip(extra_syms, mask) if not z]
+        expr = [sp.sympify(e).xreplace(zero) for e in tau]
+        _CACHE[key, mask] = (sp.lambdify(args + kept, expr, modules="math", cse=True),
+                             sp.lambdify(args + kept, expr, modules="numpy", cse=True))
+    f_math, f_numpy = _CACHE[key, mask]
+    return FusedTorque(f_math, f_numpy, tuple(v for v in extra if v != 0.0), plant)
 
 
 def _extra(controller, a_hat, gains, plant_par) -> list:
@@ -110,7 +179,12 @@ def compile_closed_loop(plant, controller, reference):
     changes the loop in ``__call__`` is honoured by the generic loop).
     """
     from .control import _SlidingAdaptive
+    from .impedance import TwoSpringImpedance
 
+    if isinstance(controller, TwoSpringImpedance):
+        if reference is not None or type(controller).__call__ is not TwoSpringImpedance.__call__:
+            return None
+        return _torque_loop(plant, controller)
     if reference is None or not isinstance(controller, _SlidingAdaptive):
         return None
     if type(controller).__call__ is not _SlidingAdaptive.__call__:
