@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import spd_matrix, vector
+from .checks import flag, spd_matrix, vector
 from .projection import _bounds, _excursion, _project
 
 __all__ = ["AdaptiveTracking", "AdaptivePD"]
@@ -31,6 +31,8 @@ class _SlidingAdaptive:
 
     #: names of the gain matrices, in the order the fused code takes them
     gain_names: tuple = ("Lambda", "P")
+    #: the law needs (q_d, q'_d, q''_d): simulate refuses to run it without a reference
+    needs_reference = True
 
     def __init__(self, model, Lambda, P, a_hat0=None, adapt: bool = True, bounds=None):
         if not hasattr(model, "regressor") or not hasattr(model, "n_params"):
@@ -40,7 +42,7 @@ class _SlidingAdaptive:
         self.n = n
         self.Lambda = spd_matrix("Lambda", Lambda, n)
         self.P = spd_matrix("P", P, p)
-        self.adapt = bool(adapt)
+        self.adapt = flag("adapt", adapt)
         self.a_hat0 = np.zeros(p) if a_hat0 is None else vector("a_hat0", a_hat0, p)
         # the estimate is the controller's state when adapting; a constant otherwise
         self.z0 = self.a_hat0.copy() if self.adapt else np.zeros(0)
