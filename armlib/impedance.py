@@ -31,7 +31,7 @@ import numpy as np
 import sympy as sp
 
 from . import symbolic
-from .checks import spd_matrix, vector
+from .checks import flag, spd_matrix, vector
 
 __all__ = ["TwoSpringImpedance"]
 
@@ -213,7 +213,7 @@ class TwoSpringImpedance:
             names += ["K_n", "q_0"]
         if self.D_n is not None:
             names.append("D_n")
-        self.gravity = bool(gravity)
+        self.gravity = flag("gravity", gravity)
         #: the law's numeric inputs, in the order the fused code takes them
         self.gain_names = tuple(names)
         self._num = _NumericArm(model)

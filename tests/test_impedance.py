@@ -183,7 +183,8 @@ def test_spring_gains_must_be_2x2_spd(gain, value):
     (dict(K_q=0.0), "K_q"), (dict(K_q=np.eye(2)), "K_q"), (dict(K_q=[[1, 2], [3, 4]]), "K_q"),
     (dict(K_n=-1.0, q_0=Q_STAR), "K_n"), (dict(D_n=[[1, 0, 0, 0]] * 4), "D_n"),
     (dict(K_n=1.0, q_0=[0, 0, 0]), "q_0"), (dict(K_n=1.0), "q_0"), (dict(q_0=Q_STAR), "K_n"),
-    (dict(K_n=1.0, q_0=[0, 0, 0, np.inf]), "q_0"),
+    (dict(K_n=1.0, q_0=[0, 0, 0, np.inf]), "q_0"), (dict(gravity="yes"), "gravity"),
+    (dict(K_q=True), "K_q"), (dict(K_n=None, q_0=None, D_n="much"), "D_n"),
 ])
 def test_optional_terms_reject_bad_input(kw, match):
     with pytest.raises(ValueError, match=match):
