@@ -37,27 +37,9 @@ __all__ = ["TwoSpringImpedance"]
 
 
 # ----------------------------------------------------------------------------
-# what the law needs from the arm, on numbers and on symbols
-class _NumericArm:
-    """x_e, x_2, J_e, J_2, H, g of a PlanarArm at a numeric q."""
-
-    def __init__(self, model):
-        self.model = model
-        self.n = model.n
-
-    def points(self, q):
-        m = self.model
-        return m.position(q, self.n), m.position(q, 1), m.jacobian(q, self.n), m.jacobian(q, 1)
-
-    def H(self, q):
-        return self.model.H(q)
-
-    def g(self, q):
-        return self.model.g(q)
-
-
+# what the law needs from the arm (x_e, x_2, J_e, J_2, H, g), on symbols and on numbers
 class _SymbolicArm:
-    """The same quantities as sympy matrices in q = (q1, ..., qn), with the model's
+    """Those quantities as sympy matrices in q = (q1, ..., qn), with the model's
     parameters substituted as numbers (the code generated from them is shorter)."""
 
     def __init__(self, n: int, par: tuple):
@@ -85,8 +67,8 @@ def _symbolic_arm(n: int, par: tuple) -> _SymbolicArm:
 
 
 class _NumpyArm:
-    """The symbolic arm as numpy code: q may be complex (complex-step derivatives), and
-    ``batch`` evaluates a whole trajectory Q (N x n) at once."""
+    """The symbolic arm as numpy code, for the law on numbers: q may be complex
+    (complex-step derivatives), and ``batch`` evaluates a trajectory Q (N x n) at once."""
 
     def __init__(self, sym: _SymbolicArm):
         q = list(sym.q)
@@ -216,7 +198,7 @@ class TwoSpringImpedance:
         self.gravity = flag("gravity", gravity)
         #: the law's numeric inputs, in the order the fused code takes them
         self.gain_names = tuple(names)
-        self._num = _NumericArm(model)
+        self._num = _numpy_arm(n, _parameters(model))
 
     @property
     def gains(self) -> dict:
@@ -277,8 +259,7 @@ class TwoSpringImpedance:
     def task_errors(self, Q):
         """(x~_e, x~_2) along joint positions Q (N x n): arrays N x 2."""
         Q = self._trajectory(Q)
-        arm = _numpy_arm(self.n, _parameters(self.model))
-        return arm.batch("x_e", Q) - self.x_ed, arm.batch("x_2", Q) - self.x_2d
+        return self._num.batch("x_e", Q) - self.x_ed, self._num.batch("x_2", Q) - self.x_2d
 
     def self_motion(self, q):
         """The unit self-motion direction n(q) (four-link arms; sign as the cross product)."""
@@ -297,7 +278,7 @@ class TwoSpringImpedance:
         self._no_posture("V")
         Q, dQ = self._trajectory(Q), self._trajectory(dQ, "dQ")
         ee, e2 = self.task_errors(Q)
-        H = _numpy_arm(self.n, _parameters(self.model)).batch("H", Q)
+        H = self._num.batch("H", Q)
         return 0.5 * (np.einsum("ti,tij,tj->t", dQ, H, dQ) + np.einsum("ti,ij,tj->t", ee, self.K_pe, ee)
                       + np.einsum("ti,ij,tj->t", e2, self.K_p2, e2))
 
@@ -305,9 +286,8 @@ class TwoSpringImpedance:
         """eq:p1-Vdot (with eq:p1-fix's -q'^T K_q q' if K_q is set) along a trajectory."""
         self._no_posture("V_dot")
         Q, dQ = self._trajectory(Q), self._trajectory(dQ, "dQ")
-        arm = _numpy_arm(self.n, _parameters(self.model))
-        ve = np.einsum("tij,tj->ti", arm.batch("J_e", Q), dQ)
-        v2 = np.einsum("tij,tj->ti", arm.batch("J_2", Q), dQ)
+        ve = np.einsum("tij,tj->ti", self._num.batch("J_e", Q), dQ)
+        v2 = np.einsum("tij,tj->ti", self._num.batch("J_2", Q), dQ)
         out = -np.einsum("ti,ij,tj->t", ve, self.K_de, ve) - np.einsum("ti,ij,tj->t", v2, self.K_d2, v2)
         if self.K_q is not None:
             out -= np.einsum("ti,ij,tj->t", dQ, self.K_q, dQ)
@@ -330,7 +310,7 @@ class TwoSpringImpedance:
         spring energy (plus the posture term's stiffness).
         """
         q_eq = vector("q_eq", q_eq, self.n)
-        arm, G, h = _numpy_arm(self.n, _parameters(self.model)), self.gains, 1e-30
+        arm, G, h = self._num, self.gains, 1e-30
         zero = np.zeros(self.n, dtype=complex)
         K = np.column_stack([self._law(q_eq + 1j * h * e, zero, arm, G).imag / h
                              for e in np.eye(self.n)])
