@@ -42,7 +42,9 @@ import pytest
 from booksite import CHROMIUM, chapter_notebooks, site_dir, toc_pages
 
 TOOLS = ("pdftotext", "pdffonts", "pdftoppm", "pdfimages", "pdfinfo", "pdftohtml")
-RAW_TEX = ("\\begin{", "$$")
+# TeX left in the prose: the two markers, and as in test_pages a control
+# word (\\sum), a \\( \\) \\[ \\] delimiter or an inline $...$
+RAW_TEX = re.compile(r"\\begin\{|\$\$|\\[A-Za-z]{2,}|\\[()\[\]]|\$[^$\s][^$]*\$")
 MIN_INK = 0.01           # a rendered page with less than 1 % of dark pixels counts as blank
 STRIP_NOTE = re.compile(r"The animation on paper: (\d+) of its (\d+) frames")
 
@@ -165,8 +167,8 @@ def prose_by_page(pdftohtml_xml: str) -> dict[int, str]:
 def test_no_raw_tex(pdf):
     prose = prose_by_page(_run("pdftohtml", "-xml", "-i", "-q", "-stdout", str(pdf)))
     assert len(prose) > 1 and any(prose.values()), "pdftohtml found no text"
-    raw = [f"page {i}: {tex!r} in {_flat(text[max(0, text.find(tex) - 40):text.find(tex) + 40])!r}"
-           for i, text in prose.items() for tex in RAW_TEX if tex in text]
+    raw = [f"page {i}: {m.group(0)!r} in {_flat(text[max(0, m.start() - 40):m.end() + 40])!r}"
+           for i, text in prose.items() for m in RAW_TEX.finditer(text)]
     assert not raw, "raw TeX in the PDF's prose (MathJax did not typeset it):\n  " + "\n  ".join(raw[:20])
 
 
@@ -178,6 +180,9 @@ def test_raw_tex_check_can_fail():
            '<text top="9" left="1" width="9" height="9" font="0">so <b>$$</b>x$$</text>'
            '</page></pdf2xml>')
     assert prose_by_page(xml) == {1: "so $$x$$"}
+    found = [m.group(0) for m in RAW_TEX.finditer(r"a \begin{x} $$ \sum b \( c\] $y$ d")]
+    assert found == ["\\begin{", "$$", "\\sum", "\\(", "\\]", "$y$"], found
+    assert not RAW_TEX.search("τ = g(q) − J⊤F, a 5 % error, costs $5 (dollar) [1] (2)")
 
 
 def test_every_page_is_numbered(pages):
