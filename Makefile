@@ -1,5 +1,6 @@
 # make book : build the HTML book into _build/html (executes every notebook)
 # make pdf  : the HTML book, then the whole book as one PDF: _build/pdf/book.pdf, also _build/html/book.pdf
+# make print-pdf: only the PDF, from the last make book (refused if a source changed since)
 # make test : unit tests, nbval over every notebook, the book and its PDF, then the browser and PDF tests
 # make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
 # make lint : ruff over notebooks/ (code lines within 76 characters, pyflakes)
@@ -21,7 +22,7 @@ unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: book pdf test unit lint nbval browser chapter lab bench clean
+.PHONY: book pdf print-pdf test unit lint nbval browser browser-site browser-pdf skipped-note chapter lab bench clean
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -31,15 +32,27 @@ $(STAMP): requirements.txt pyproject.toml
 
 book: $(STAMP)
 	rm -rf _build/html _build/jupyter_execute _build/.doctrees
+	mkdir -p _build && touch _build/.book-start
 	$(VENV)/bin/jupyter-book build . --warningiserror --nitpick --keep-going
 
 # The PDF: a singlehtml build on the Sphinx environment that `book` has just
 # written (_build/.doctrees) reads no source again, so no notebook runs a third
-# time, and glue and figures come from the HTML build's execution. `pdf` always
-# rebuilds `book` first: nothing older than the current armlib can reach the PDF.
+# time, and glue and figures come from the HTML build's execution.
 # tests/browser/print_book.py prints it in Debian's chromium once MathJax is done.
+# `pdf` always rebuilds `book` first. `print-pdf` prints the last book build and
+# refuses when a file it was built from (armlib included) has changed since it
+# began, so an armlib change can never leave a stale PDF; book/_static (the print
+# stylesheet) is copied afresh and may change.
+BOOK_SOURCES := armlib notebooks book _config.yml _toc.yml references.bib requirements.txt pyproject.toml
 pdf: book
+	@$(MAKE) --no-print-directory print-pdf
+
+print-pdf: $(STAMP)
 	@test -x $(CHROMIUM) || { echo "make pdf: no chromium at $(CHROMIUM) (apt-get install chromium, as .ci/run does)" >&2; exit 1; }
+	@test -f _build/.book-start -a -f _build/html/index.html || { echo "print-pdf: no finished HTML build: run make pdf" >&2; exit 1; }
+	@changed=$$(find $(BOOK_SOURCES) -newer _build/.book-start -type f ! -name '*.pyc' \
+	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
+	test -z "$$changed" || { echo "print-pdf: changed since the HTML build began (the PDF would be stale; run make pdf):" $$changed >&2; exit 1; }
 	rm -rf _build/singlehtml _build/pdf _build/html/book.pdf
 	$(VENV)/bin/jupyter-book build . --builder singlehtml --warningiserror --nitpick --keep-going --quiet
 	CHROMIUM=$(CHROMIUM) $(PY) tests/browser/print_book.py _build/singlehtml _build/pdf/book.pdf
@@ -55,16 +68,30 @@ nbval: $(STAMP)
 	$(PY) -m pytest --nbval-lax notebooks/
 
 # nbval and the book build each execute every notebook in one kernel at a time:
-# run them side by side (2 cores); the PDF is printed after the book, while
-# nbval still runs; then the browser and PDF tests against the new book.
-# Without chromium there is no PDF: the book alone, and the tests say SKIPPED.
-BOOK_OR_PDF := $(if $(wildcard $(CHROMIUM)),pdf,book)
+# run them side by side (2 cores). Then the PDF is printed beside the browser
+# tests that do not read it (mostly one core each); last, the tests of the PDF
+# and of the links (the front page links to the PDF).
+# Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
+PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
 test: unit lint
-	@$(MAKE) --no-print-directory -j2 --output-sync=target nbval $(BOOK_OR_PDF)
-	@$(MAKE) --no-print-directory browser
+	@$(MAKE) --no-print-directory -j2 --output-sync=target nbval book
+	@$(MAKE) --no-print-directory -j2 --output-sync=target browser-site $(PRINT)
+	@$(MAKE) --no-print-directory browser-pdf
 
+BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
+PDF_TESTS := tests/browser/test_pdf.py tests/browser/test_links.py
 browser: $(STAMP)
-	ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest tests/browser -q -rs
+	$(BROWSER_TESTS) tests/browser
+	@$(MAKE) --no-print-directory skipped-note
+
+browser-site: $(STAMP)
+	$(BROWSER_TESTS) tests/browser $(addprefix --ignore=,$(PDF_TESTS))
+
+browser-pdf: $(STAMP)
+	$(BROWSER_TESTS) $(PDF_TESTS)
+	@$(MAKE) --no-print-directory skipped-note
+
+skipped-note:
 	@test -x $(CHROMIUM) || echo "*** browser tests were SKIPPED: no chromium at $(CHROMIUM) (apt-get install chromium, as .ci/run does) ***"
 	@command -v pdftotext >/dev/null || echo "*** PDF tests were SKIPPED: no pdftotext (apt-get install poppler-utils, as .ci/run does) ***"
 
