@@ -70,13 +70,14 @@ nbval: $(STAMP)
 # nbval and the book build each execute every notebook in one kernel at a time:
 # run them side by side (2 cores). Then the PDF is printed beside the browser
 # tests that do not read it (mostly one core each); last, the tests of the PDF
-# and of the links (the front page links to the PDF).
+# and of the links (the front page links to the PDF), whether or not the
+# others passed.
 # Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
 PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
 test: unit lint
 	@$(MAKE) --no-print-directory -j2 --output-sync=target nbval book
-	@$(MAKE) --no-print-directory -j2 --output-sync=target browser-site $(PRINT)
-	@$(MAKE) --no-print-directory browser-pdf
+	@$(MAKE) --no-print-directory -j2 -k --output-sync=target browser-site $(PRINT); site=$$?; \
+	$(MAKE) --no-print-directory browser-pdf && exit $$site
 
 BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
 PDF_TESTS := tests/browser/test_pdf.py tests/browser/test_links.py
