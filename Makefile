@@ -4,7 +4,7 @@
 # make test : unit tests, nbval over every notebook, the book and its PDF, then the browser and PDF tests
 # make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
 # make lint : ruff over notebooks/ (code lines within 76 characters, pyflakes)
-# make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors)
+# make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors; its config is .chapter-p2.yml while it builds)
 # make lab  : JupyterLab on notebooks/, for the gain sliders
 # make bench: python -m armlib.bench
 SHELL := /bin/bash
@@ -97,13 +97,19 @@ skipped-note:
 	@command -v pdftotext >/dev/null || echo "*** PDF tests were SKIPPED: no pdftotext (apt-get install poppler-utils, as .ci/run does) ***"
 
 # a quick look at one chapter while writing it: the chapter as the root page,
-# with notation, lemmas and references (the front page's glue needs every chapter)
+# with notation, lemmas and references (the front page's glue needs every chapter).
+# Its links to other chapters cannot resolve there: only those warnings
+# ({doc} to an absent page, "ref.doc") are suppressed; every other one fails.
 CH ?= p1
 chapter: $(STAMP)
 	@nb=$$(ls notebooks/$(CH)_*.ipynb) && out=_build/chapter-$(CH) && rm -rf $$out && mkdir -p $$out && \
 	printf 'format: jb-book\nroot: %s\nchapters:\n  - file: book/notation\n  - file: book/lemmas\n  - file: book/references\n' \
 	    "$${nb%.ipynb}" > $$out/_toc.yml && \
-	$(VENV)/bin/jupyter-book build . --toc $$out/_toc.yml --path-output $$out --warningiserror --nitpick --keep-going && \
+	conf=.chapter-$(CH).yml && trap 'rm -f '$$conf EXIT && \
+	$(PY) -c 'import sys, yaml; c = yaml.safe_load(open("_config.yml")); \
+	    c["sphinx"]["config"]["suppress_warnings"] = ["ref.doc"]; yaml.safe_dump(c, open(sys.argv[1], "w"))' $$conf && \
+	$(VENV)/bin/jupyter-book build . --config $$conf --toc $$out/_toc.yml --path-output $$out \
+	    --warningiserror --nitpick --keep-going && \
 	echo "open $$out/_build/html/$${nb%.ipynb}.html"
 
 lab: $(STAMP)
