@@ -217,7 +217,7 @@ def _reference_on(reference, times, n):
     try:
         with np.errstate(all="ignore"):
             values = tuple(np.asarray(v, dtype=float) for v in reference.evaluate(times))
-    except (ArithmeticError, ValueError) as exc:
+    except ArithmeticError as exc:  # (a Trajectory raises a ValueError that says where itself)
         raise ValueError(f"reference cannot be evaluated on [0, {times[-1]:g}] s: {exc}") from exc
     for name, v in zip(("q_d", "q'_d", "q''_d"), values):
         if v.shape != (times.shape[0], n):
@@ -237,7 +237,7 @@ def _probe(controller, disturbance, reference, n, q0, dq0, z0):
     if reference is not None:
         try:
             ref = reference(0.0)
-        except (ArithmeticError, ValueError) as exc:
+        except ArithmeticError as exc:
             raise ValueError(f"reference is not finite at t = 0: {exc}") from exc
         if not (isinstance(ref, (tuple, list)) and len(ref) == 3):
             raise ValueError(f"reference(t) must return (q_d, q'_d, q''_d), got {ref!r}")

@@ -289,13 +289,60 @@ def test_a_reference_that_is_not_finite_is_reported_as_such():
     ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
     t = sp.Symbol("t", real=True)
     for exprs, where in (([1 / t, 0 * t], "0"), ([sp.sqrt(1 - t), 0 * t], "1.1"), ([sp.log(t - 0.5), 0 * t], "0")):
-        with pytest.raises(ValueError, match=rf"reference is not finite .*\({where}\)|reference is not finite at t = 0"):
+        with pytest.raises(ValueError, match=rf"trajectory is not finite at t = {where} s"):
             simulate(arm, ctrl, 2.0, [0, 0], reference=Trajectory(exprs), n_out=21)
+
+    class Custom:                    # a reference of one's own: simulate checks its values itself
+        n = 2
+
+        def __call__(self, time):
+            return np.array([1.0 / time if time else np.inf, 0.0]), np.zeros(2), np.zeros(2)
+
+        def evaluate(self, times):
+            return np.column_stack([1.0 / times, 0.0 * times]), np.zeros((times.size, 2)), np.zeros((times.size, 2))
+
+    with np.errstate(divide="ignore"), pytest.raises(ValueError, match=r"reference is not finite on \[0, 2\] s: q_d\(0\)"):
+        simulate(arm, ctrl, 2.0, [0, 0], reference=Custom(), n_out=21)
 
 
 def test_trajectory_rejects_foreign_symbols():
-    with pytest.raises(ValueError, match="depend on t only"):
+    with pytest.raises(ValueError, match=r"exprs\[0\] = x may depend only on the time t, but it also has x"):
         Trajectory([sp.Symbol("x")])
+    with pytest.raises(ValueError, match=r"exprs\[1\] = .* also has a, b: substitute numbers"):
+        Trajectory(["t", "a*t + b"])
+
+
+@pytest.mark.parametrize("exprs", ["t**2", [sp.Symbol("t") ** 2], [sp.Symbol("t", positive=True) ** 2],
+                                   ["t**2"], np.array(["t**2"]), sp.Matrix([sp.Symbol("t") ** 2])])
+def test_trajectory_reads_strings_and_a_users_own_t(exprs):
+    """Case 14: "t**2" or sympy.Symbol('t') said "may depend on t only; t**2 has {t}"."""
+    from armlib.trajectory import t
+    ref = Trajectory(exprs)
+    assert ref.n == 1 and ref.q_d[0] == t**2 and ref.q_d.free_symbols == {t}
+    q_d, dq_d, ddq_d = ref(3.0)
+    assert (q_d[0], dq_d[0], ddq_d[0]) == (9.0, 6.0, 2.0)
+    arm = Pendulum(1.0, 0.1, 1.0)           # and it runs fused, like armlib's own
+    r = simulate(arm, AdaptiveTracking(arm, 1.0, 2.0, 0.1), 1.0, [0.0], reference=ref, n_out=3)
+    assert r.extra["fused"]
+
+
+@pytest.mark.parametrize("exprs, match", [
+    ("t**", r"exprs\[0\] = 't\*\*' is not an expression in t"), (None, "must be an expression in t, got None"),
+    (True, "got True"), ([], "got none"), ([sp.I * sp.Symbol("t")], "is not real"),
+    ([sp.Function("f")(sp.Symbol("t"))], "undefined function"), ([sp.Eq(sp.Symbol("t"), 1)], "Equality"),
+])
+def test_trajectory_says_what_is_wrong_with_an_expression(exprs, match):
+    with pytest.raises(ValueError, match=match):
+        Trajectory(exprs)
+
+
+@pytest.mark.parametrize("expr, time", [("1/t", 0.0), ("sqrt(t)", -1.0), ("log(t)", 0.0), ("t**0.5", -1.0)])
+def test_trajectory_values_that_are_not_finite_are_an_error(expr, time, no_warnings):
+    ref = Trajectory(expr)
+    with pytest.raises(ValueError, match=f"trajectory is not finite at t = {time:g} s"):
+        ref(time)
+    with pytest.raises(ValueError, match=f"trajectory is not finite at t = {time:g} s"):
+        ref.evaluate([time, 1.0])
 
 
 def test_solver_failure_is_an_error_with_time_and_message():
