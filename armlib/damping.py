@@ -33,7 +33,7 @@ def _free_entries(n: int, kind: str) -> list[tuple[int, int]]:
     return [(i, j) for i in range(n) for j in range(i, n if kind == "symmetric" else i + 1)]
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=None, typed=True)
 def damping_regressor(n: int, kind: str = "symmetric"):
     """``(Y_D, d, D, dqr)``: the n x p damping columns, their parameters, D and q'_r.
 

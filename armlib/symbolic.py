@@ -100,7 +100,7 @@ class Kinematics:
     com: tuple  # 2x1 position of each link's centre of mass
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=None, typed=True)  # typed: True (== 1) is refused, not served from the cache
 def planar_kinematics(n: int) -> Kinematics:
     """Forward kinematics of an n-link planar arm, eq. (eq:fk) of book/notation.md.
 
@@ -108,8 +108,7 @@ def planar_kinematics(n: int) -> Kinematics:
     ``phi_j = q_1 + ... + q_j``; ``jacobian[k]`` is its derivative with
     respect to q, obtained with ``sympy.Matrix.jacobian`` (never typed).
     """
-    if not isinstance(n, int) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    _check_size("n", n)
     q = sp.Matrix(sp.symbols(f"q1:{n + 1}", real=True))
     dq = sp.Matrix(sp.symbols(f"dq1:{n + 1}", real=True))
     pos = dict(positive=True)
@@ -169,7 +168,7 @@ def _com_jacobian_columns(kin: Kinematics, k: int):
     return [{a: r[a] for a in range(j, k + 1)} for j in range(kin.n)]
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=None, typed=True)
 def planar_dynamics(n: int) -> Dynamics:
     """H(q), C(q, q'), g(q) of an n-link planar arm in the vertical plane.
 

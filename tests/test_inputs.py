@@ -504,6 +504,16 @@ def test_symbol_helpers_reject_bad_arguments(call, match):
         call()
 
 
+@pytest.mark.parametrize("value", [True, 2.0, "2", None, 0])
+def test_symbolic_sizes_refuse_bools_and_floats_even_when_cached(value):
+    from armlib.damping import damping_regressor
+    from armlib.symbolic import planar_dynamics, planar_kinematics
+    for fn in (planar_kinematics, planar_dynamics, damping_regressor):
+        fn(1), fn(2)                    # cached: True == 1 and 2.0 == 2 must not be served from the cache
+        with pytest.raises(ValueError, match="n must be a positive integer"):
+            fn(value)
+
+
 def test_matrix_symbols_never_reuse_a_name():
     for rows, cols, sym in ((3, 4, False), (4, 4, True), (12, 12, False), (11, 11, True)):
         M = matrix_symbols("A", rows, cols, symmetric=sym)
