@@ -3,7 +3,8 @@
 # make browser: headless Chromium over the built book and the live sliders (needs make book first)
 # make lint : ruff over notebooks/ (code lines within 76 characters, pyflakes)
 # make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors)
-# make lab  : JupyterLab on notebooks/, for the gain sliders
+# make lab  : JupyterLab on notebooks/, for the gain sliders; saves no outputs (lab/jupyter_server_config.py);
+#             as root it adds --allow-root; more options with ARGS, e.g. make lab ARGS="--no-browser --port=8899"
 # make bench: python -m armlib.bench
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -61,8 +62,11 @@ chapter: $(STAMP)
 	$(VENV)/bin/jupyter-book build . --toc $$out/_toc.yml --path-output $$out --warningiserror --nitpick --keep-going && \
 	echo "open $$out/_build/html/$${nb%.ipynb}.html"
 
+# the server's config strips outputs before every save (autosave too); root needs --allow-root,
+# the usual case in a container
+LAB_UID ?= $(shell id -u)
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab notebooks/
+	$(VENV)/bin/jupyter lab --config=$(CURDIR)/lab/jupyter_server_config.py $(if $(filter 0,$(LAB_UID)),--allow-root) $(ARGS) notebooks/
 
 bench: $(STAMP)
 	$(PY) -m armlib.bench
