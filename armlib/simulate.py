@@ -14,12 +14,17 @@ side, on which LSODA's multistep error control gives up ("excess work"); for
 those the default is the one-step DOP853. When plant,
 controller and trajectory all have a symbolic form, the right-hand side is the
 fused code of :mod:`armlib.fast`, checked against the generic loop first.
+
+Before any work the arguments are checked (a ValueError names a bad one) and the
+controller, disturbance and reference are called once at t = 0, so that a wrong
+shape is reported here and not deep inside a solver. A run that stops raises the
+:class:`SimulationError` of :mod:`armlib.failures`, which also holds the watch
+over the right-hand side (work cap, non-finite values).
 """
 
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -27,6 +32,7 @@ import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from . import fast
+from .failures import SimulationError, Stop, Watch, report
 from .checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
@@ -37,33 +43,8 @@ METHODS = ("odeint", "RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
 MAX_POINTS = 1_000_000
 #: the smallest rtol the solvers honour (solve_ivp raises a smaller one to it, with a warning)
 RTOL_MIN = 100 * np.finfo(float).eps
-#: a state this far from the reference (rad, rad/s) when the solver stops has blown up
-BLOW_UP = (1e2, 1e4)
 #: LSODA's most steps between two output times
 MXSTEP = 50000
-
-
-class SimulationError(RuntimeError):
-    """The solver did not reach t_final: says the time reached and why.
-
-    ``t_reached`` is the last time at which the state was finite and the
-    right-hand side returned finite values; ``q`` and ``dq`` the state there.
-    ``reason`` is one of ``"blow-up"`` (the state left any sensible range,
-    :data:`BLOW_UP`), ``"non-finite"`` (a piece of the loop returned NaN or inf,
-    or raised an arithmetic error), ``"max_nfev"`` or ``"max_seconds"`` (the
-    work cap) and ``"solver"`` (the solver gave up, e.g. a stiff loop).
-    """
-
-    def __init__(self, t_reached: float, t_final: float, message: str, reason: str = "solver",
-                 q=None, dq=None):
-        self.t_reached = t_reached
-        self.t_final = t_final
-        self.solver_message = message
-        self.reason = reason
-        self.q, self.dq = q, dq
-        super().__init__(
-            f"simulation stopped at t = {t_reached:.6g} s of {t_final:.6g} s: {message}"
-        )
 
 
 @dataclass
@@ -164,12 +145,12 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     f = loop.rhs if loop is not None else generic
     solver = (method, x0, t_eval, t_final, rtol, atol, max_step)
     try:
-        t_grid, X, nfev = _integrate(_Watch(f, max_nfev, max_seconds), *solver)
-    except _Stop as stop:
+        t_grid, X, nfev = _integrate(Watch(f, max_nfev, max_seconds), *solver)
+    except Stop as stop:
         if stop.replay:  # where the state went bad: replay, checking every evaluation
             stop = _replay(stop, f, max_nfev, max_seconds, solver)
         pieces = (n, plant, controller, ref_at, disturbance)
-        raise _failure(stop, t_final, method, pieces, q0) from stop.__cause__
+        raise report(stop, t_final, method, pieces, x0) from stop.__cause__
     q, dq, z = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
     q_d, dq_d, ddq_d = desired  # t_grid is t_eval
     if loop is not None:
@@ -280,7 +261,7 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
 
 
 def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step):
-    """(t, X, nfev) on t_eval from the solver, or :class:`_Stop` saying why it stopped."""
+    """(t, X, nfev) on t_eval from the solver, or :class:`Stop` saying why it stopped."""
     with np.errstate(all="raise", under="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", ODEintWarning)  # its message becomes the SimulationError
         if method == "odeint":
@@ -297,7 +278,7 @@ def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step):
 
 
 def _odeint(watch, x0, t_eval, rtol, atol, max_step):
-    """LSODA in compiled code; (t, X, nfev) on t_eval, or _Stop with LSODA's reason."""
+    """LSODA in compiled code; (t, X, nfev) on t_eval, or Stop with LSODA's reason."""
     grid = t_eval if t_eval[0] == 0.0 else np.concatenate(([0.0], t_eval))
     X, info = odeint(watch.rhs, x0, grid, rtol=rtol, atol=atol, tfirst=True, full_output=True,
                      hmax=0.0 if not np.isfinite(max_step) else max_step, mxstep=MXSTEP)
@@ -315,151 +296,13 @@ def _odeint(watch, x0, t_eval, rtol, atol, max_step):
     return t_eval, X, int(info["nfe"][-1])
 
 
-class _Stop(Exception):
-    """Ends an integration: why (``reason``, ``detail``), the last time ``t`` at which the
-    state ``x`` was finite (None: unknown), and the evaluation that went bad (``t_bad``,
-    ``x_bad``). ``replay``: only a replay that checks every evaluation can say more."""
-
-    def __init__(self, reason, detail, t=None, x=None, t_bad=None, x_bad=None, replay=False):
-        super().__init__(detail)
-        self.reason, self.detail, self.t, self.x = reason, detail, t, x
-        self.t_bad, self.x_bad, self.replay = t_bad, x_bad, replay
-
-
-class _Watch:
-    """The right-hand side as the solver sees it, with the work cap.
-
-    ``rhs`` counts evaluations (``max_nfev``; the clock, ``max_seconds``, every
-    thousand) and turns an arithmetic error into a :class:`_Stop`: that is all the
-    normal path pays. A NaN or inf it hands on unchecked, and LSODA steps on
-    through it (to far beyond t_final), so a run that ends non-finite is replayed
-    with ``strict=True``: that watch checks every derivative, keeps the last time
-    and state at which both were finite, and stops at the first that is not.
-    """
-
-    CHECK_EVERY = 1000
-
-    def __init__(self, f, max_nfev, max_seconds, strict=False):
-        self.strict = strict
-        self.t_good, self.x_good = 0.0, None
-        deadline = time.perf_counter() + max_seconds
-        nfev, check_at = 0, min(max_nfev, self.CHECK_EVERY)
-
-        def rhs(t, x):
-            nonlocal nfev, check_at
-            nfev += 1
-            if nfev >= check_at:
-                if nfev > max_nfev:
-                    raise self.stop("max_nfev", f"work cap: {max_nfev} evaluations of the right-hand "
-                                    "side (max_nfev) used up", t, x)
-                if time.perf_counter() > deadline:
-                    raise self.stop("max_seconds", f"work cap: {max_seconds:g} s of wall time "
-                                    f"(max_seconds) used up after {nfev} evaluations", t, x)
-                check_at = min(max_nfev + 1, nfev + self.CHECK_EVERY)
-            try:
-                d = f(t, x)
-            except ArithmeticError as exc:
-                raise self.stop("non-finite", f"{type(exc).__name__}: {exc}", t, x) from exc
-            except ValueError as exc:
-                if str(exc) != "math domain error":  # a piece's own check: the caller sees it as it is
-                    exc.add_note(f"(raised in simulate's right-hand side at t = {t:.6g} s)")
-                    raise
-                raise self.stop("non-finite", f"ValueError: {exc}", t, x) from exc
-            if strict:
-                if not math.isfinite(sum(d)):
-                    raise self.stop("non-finite", "", t, x)
-                if t > self.t_good or self.x_good is None:
-                    self.t_good, self.x_good = t, x.copy()  # odeint lends its own buffer: copy
-            return d
-
-        self.rhs = rhs
-
-    def stop(self, reason, detail, t_bad=None, x_bad=None, t=None, x=None) -> _Stop:
-        """A _Stop for the evaluation (t_bad, x_bad) that ended the run (or for the solver's
-        own report at (t, x)), with the best record this watch has of the state reached."""
-        x_bad = None if x_bad is None else np.array(x_bad, dtype=float)  # odeint's buffer: copy
-        if t is None:
-            if self.strict:
-                t, x = self.t_good, self.x_good
-            elif x_bad is not None and np.all(np.isfinite(x_bad)):
-                t, x = t_bad, x_bad  # the state is finite where the run stopped
-        replay = not self.strict and (x is None or not np.all(np.isfinite(x)))
-        return _Stop(reason, detail, t, x, t_bad, x_bad, replay)
-
-
-def _replay(stop, f, max_nfev, max_seconds, solver) -> _Stop:
-    """Run the same (deterministic) integration again with a strict watch: its _Stop."""
+def _replay(stop, f, max_nfev, max_seconds, solver) -> Stop:
+    """Run the same (deterministic) integration again with a strict watch: its Stop."""
     try:
-        _integrate(_Watch(f, max_nfev, max_seconds, strict=True), *solver)
-    except _Stop as again:
+        _integrate(Watch(f, max_nfev, max_seconds, strict=True), *solver)
+    except Stop as again:
         return again
     return stop  # pragma: no cover - the replay does what the run did
-
-
-def _failure(stop, t_final, method, pieces, q0) -> SimulationError:
-    """The SimulationError for a stopped run: the time reached, the size of the state there,
-    whether it blew up, and why the run stopped (which piece went non-finite)."""
-    n, _, _, ref_at, _ = pieces
-    x_ok = stop.x if stop.x is not None else np.full(2 * n, np.nan)
-    t_ok = min(stop.t if stop.t is not None else 0.0, t_final)
-    q, dq = x_ok[:n], x_ok[n:2 * n]
-    try:
-        with np.errstate(all="ignore"):
-            q_d, dq_d, _ = ref_at(t_ok)
-    except Exception:  # no reference (or one that is the problem): measure from q0 and rest
-        q_d, dq_d = q0, np.zeros(n)
-    with np.errstate(all="ignore"):
-        size_q, size_dq = np.linalg.norm(q - q_d), np.linalg.norm(dq - dq_d)
-    big = not (size_q <= BLOW_UP[0] and size_dq <= BLOW_UP[1])
-    size = f"|q| = {np.linalg.norm(q):.3g} rad, |q'| = {np.linalg.norm(dq):.3g} rad/s at t = {t_ok:.6g} s"
-    detail = stop.detail
-    if stop.reason == "non-finite" and stop.t_bad is not None:
-        culprit = _culprit(stop.t_bad, stop.x_bad, pieces)
-        raised = f" ({stop.detail})" if stop.detail and stop.detail not in culprit else ""
-        detail = f"at t = {stop.t_bad:.6g} s {culprit}{raised}"
-    elif stop.reason in ("max_nfev", "max_seconds"):
-        detail += (f" (method {method!r}): the loop is stiff for this method or the run is long; "
-                   f"try method='odeint' or 'Radau', smaller gains, or a larger {stop.reason}")
-    if big:
-        return SimulationError(t_ok, t_final, f"the state blew up: {size}; {detail}", "blow-up", q, dq)
-    return SimulationError(t_ok, t_final, f"{detail}; {size}", stop.reason, q, dq)
-
-
-def _culprit(t, x, pieces) -> str:
-    """Which piece of the loop is not finite (or raises) at (t, x), as a phrase: re-run them one by one."""
-    n, plant, controller, ref_at, disturbance = pieces
-    if not np.all(np.isfinite(x)):
-        return "the state itself is not finite"
-    q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
-
-    def bad(v):
-        return not all(np.all(np.isfinite(u)) for u in (v if isinstance(v, tuple) else (v,)))
-
-    with np.errstate(all="ignore"):
-        try:
-            what = "reference"
-            ref = ref_at(t)
-            if ref is not None and bad(ref):
-                return f"the reference is not finite: (q_d, q'_d, q''_d) = {ref}"
-            what = "controller"
-            tau, dz = controller(t, q, dq, z, ref)
-            if bad(tau):
-                return f"the controller returned tau = {tau}"
-            if bad(dz):
-                return f"the controller returned the state derivative dz = {dz}"
-            if disturbance is not None:
-                what = "disturbance"
-                w = disturbance(t, q, dq)
-                if bad(w):
-                    return f"the disturbance returned {w}"
-                tau = tau + w
-            what = "plant"
-            ddq = plant.forward(q, dq, tau)
-            if bad(ddq):
-                return f"the plant's q'' = {ddq} is not finite (tau = {tau})"
-        except Exception as exc:
-            return f"the {what} raised {type(exc).__name__}: {exc}"
-    return "the loop is not finite though each piece is (overflow in the fused code?)"
 
 
 def _check_fused(loop, generic, x0, t_final):
