@@ -169,8 +169,9 @@ def test_simulate_rejects_bad_arguments():
     (dict(n_out=True), "n_out"), (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval.*at most"),
     (dict(method="RK99"), "method.*odeint, RK23"), (dict(method=45), "method"),
 ])
-def test_simulate_checks_its_solver_arguments(kw, match):
-    """Case 1, 2, 5, 11, 12 of issue 18: each a ValueError naming the argument, before any work."""
+def test_simulate_checks_its_solver_arguments(kw, match, no_warnings):
+    """Case 1, 2, 5, 11, 12 of issue 18: each a ValueError naming the argument, before any work
+    (rtol=nan gave q ~ 1e80 and a RuntimeWarning, rtol=-1 'LSODA: Illegal input' and an ODEintWarning)."""
     arm = TwoLinkArm()
     ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
     with pytest.raises(ValueError, match=match):
