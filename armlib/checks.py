@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-__all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar", "flag", "integer",
-           "tolerance", "positive_or_inf", "time_grid", "returned"]
+__all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar",
+           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned"]
 
 
 #: what is never a real number here, though numpy would convert some of it (True -> 1.0,

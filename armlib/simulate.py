@@ -206,7 +206,8 @@ def _reference_on(reference, times, n):
                              f"got {v.shape}")
         if not np.isfinite(v).all():
             i = int(np.argmax(~np.isfinite(v).all(axis=1)))
-            raise ValueError(f"reference is not finite on [0, {times[-1]:g}] s: {name}({times[i]:g}) = {v[i]}")
+            raise ValueError(f"reference is not finite on [0, {times[-1]:g}] s: "
+                             f"{name}({times[i]:g}) = {v[i]}")
     return values
 
 

@@ -42,7 +42,8 @@ def test_pendulum_rejects_bad_parameters():
 
 
 NOT_REAL = [None, True, np.True_, "1", "10", b"1", 1j, np.complex128(1.0), [1, "a"], [1j, 0], [True, False],
-            [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True], [sp.Integer(1), None],
+            [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True],
+            [sp.Integer(1), None],
             [sp.Integer(1), sp.I], sp.Symbol("x"), sp.I]
 
 
@@ -162,8 +163,9 @@ def test_simulate_rejects_bad_arguments():
     (dict(rtol=np.nan), "rtol.*finite"), (dict(atol=np.nan), "atol.*finite"), (dict(rtol=np.inf), "rtol"),
     (dict(rtol=10.0), "rtol.*<= 0.1"), (dict(rtol=0.5), "rtol"), (dict(atol=1e3), "atol.*<= 0.1"),
     (dict(rtol=-1.0), "rtol"), (dict(rtol=0.0, atol=0.0), "rtol"), (dict(atol=0.0), "atol.*> 0"),
-    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"), (dict(atol=[1e-8] * 3), "atol.*length 9"),
-    (dict(max_step=0.0), "max_step.*positive"), (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
+    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"),
+    (dict(atol=[1e-8] * 3), "atol.*length 9"), (dict(max_step=0.0), "max_step.*positive"),
+    (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
     (dict(t_eval=[]), "t_eval.*at least one"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"),
     (dict(n_out=10**9), "n_out.*2..1000000"), (dict(n_out=1), "n_out"), (dict(n_out=10.0), "n_out.*integer"),
     (dict(n_out=True), "n_out"), (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval.*at most"),
@@ -219,7 +221,7 @@ def test_a_controller_for_another_arm_is_refused():
     """Case 9: a controller built for 2 joints on a 3-link plant gave a numpy matmul error."""
     arm3 = PlanarArm([1, 1, 1], [1, 1, 1], [0.5, 0.5, 0.5], [0.1, 0.1, 0.1])
     ctrl = AdaptiveTracking(TwoLinkArm(), 5.0, 10.0, 0.1)
-    with pytest.raises(ValueError, match=r"controller is built for 2 joints \(controller.n\), the plant has 3"):
+    with pytest.raises(ValueError, match=r"built for 2 joints \(controller.n\), the plant has 3"):
         simulate(arm3, ctrl, 1.0, [0, 0, 0], reference=Trajectory.constant([0, 0, 0]))
     pend = Pendulum(1.0, 0.1, 1.0)
     with pytest.raises(ValueError, match="built for 2 joints .* plant has 1"):
@@ -227,7 +229,8 @@ def test_a_controller_for_another_arm_is_refused():
 
 
 @pytest.mark.parametrize("law, match", [
-    (lambda t, q, dq, z, r: (1.0, z), r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
+    (lambda t, q, dq, z, r: (1.0, z),
+     r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
     (lambda t, q, dq, z, r: np.ones(2), r"must return a pair \(tau, dz\), got an array of shape \(2,\)"),
     (lambda t, q, dq, z, r: (np.ones(3), z), r"tau must have shape \(2,\).*got shape \(3,\)"),
     (lambda t, q, dq, z, r: (np.ones((2, 1)), z), r"tau must have shape \(2,\).*got shape \(2, 1\)"),
@@ -254,7 +257,7 @@ def test_the_adaptive_state_derivative_is_checked_too():
             tau, da = inner(*args)
             return tau, da[:4]
 
-    with pytest.raises(ValueError, match=r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4,\)"):
+    with pytest.raises(ValueError, match=r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4"):
         simulate(arm, Cut(), 1.0, [0, 0], reference=Trajectory.problem2())
 
 
@@ -289,7 +292,8 @@ def test_a_reference_that_is_not_finite_is_reported_as_such():
     arm = TwoLinkArm()
     ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
     t = sp.Symbol("t", real=True)
-    for exprs, where in (([1 / t, 0 * t], "0"), ([sp.sqrt(1 - t), 0 * t], "1.1"), ([sp.log(t - 0.5), 0 * t], "0")):
+    bad = (([1 / t, 0 * t], "0"), ([sp.sqrt(1 - t), 0 * t], "1.1"), ([sp.log(t - 0.5), 0 * t], "0"))
+    for exprs, where in bad:
         with pytest.raises(ValueError, match=rf"trajectory is not finite at t = {where} s"):
             simulate(arm, ctrl, 2.0, [0, 0], reference=Trajectory(exprs), n_out=21)
 
@@ -300,9 +304,11 @@ def test_a_reference_that_is_not_finite_is_reported_as_such():
             return np.array([1.0 / time if time else np.inf, 0.0]), np.zeros(2), np.zeros(2)
 
         def evaluate(self, times):
-            return np.column_stack([1.0 / times, 0.0 * times]), np.zeros((times.size, 2)), np.zeros((times.size, 2))
+            rest = np.zeros((times.size, 2))
+            return np.column_stack([1.0 / times, 0.0 * times]), rest, rest
 
-    with np.errstate(divide="ignore"), pytest.raises(ValueError, match=r"reference is not finite on \[0, 2\] s: q_d\(0\)"):
+    match = r"reference is not finite on \[0, 2\] s: q_d\(0\)"
+    with np.errstate(divide="ignore"), pytest.raises(ValueError, match=match):
         simulate(arm, ctrl, 2.0, [0, 0], reference=Custom(), n_out=21)
 
 
@@ -328,7 +334,8 @@ def test_trajectory_reads_strings_and_a_users_own_t(exprs):
 
 
 @pytest.mark.parametrize("exprs, match", [
-    ("t**", r"exprs\[0\] = 't\*\*' is not an expression in t"), (None, "must be an expression in t, got None"),
+    ("t**", r"exprs\[0\] = 't\*\*' is not an expression in t"),
+    (None, "must be an expression in t, got None"),
     (True, "got True"), ([], "got none"), ([sp.I * sp.Symbol("t")], "is not real"),
     ([sp.Function("f")(sp.Symbol("t"))], "undefined function"), ([sp.Eq(sp.Symbol("t"), 1)], "Equality"),
 ])
@@ -430,7 +437,7 @@ def test_blow_up_is_reported_with_the_size_of_the_state(no_warnings):
     """Case 6: a diverging loop says it blew up, with |q| and the time (it said "Excess work done")."""
     arm, ref = TwoLinkArm(), Trajectory.problem2()
 
-    class DraftSign(AdaptiveTracking):   # the P2 draft's sign error: q~' + Lambda q~ turned into an unstable filter
+    class DraftSign(AdaptiveTracking):   # the P2 draft's sign error: an unstable filter from s to q~
         @staticmethod
         def _errors(q, dq, ref, Lambda):
             q_d, dq_d, ddq_d = ref

@@ -10,8 +10,6 @@ import json
 import pathlib
 import subprocess
 
-import pytest
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "lab" / "jupyter_server_config.py"
 CHAPTER = sorted((ROOT / "notebooks").glob("p4_*.ipynb"))[0]
@@ -31,7 +29,8 @@ def chapter_with_outputs() -> dict:
                             "data": {"image/png": "iVBORw0KGgo=", "text/plain": "<Figure>"}}]
         cell["execution_count"] = i + 1
         cell["metadata"]["execution"] = {"iopub.status.busy": "2026-01-01T00:00:00Z"}
-    nb["metadata"]["widgets"] = {"application/vnd.jupyter.widget-state+json": {"state": {}, "version_major": 2}}
+    state = {"state": {}, "version_major": 2}
+    nb["metadata"]["widgets"] = {"application/vnd.jupyter.widget-state+json": state}
     return nb
 
 
@@ -41,7 +40,8 @@ def assert_clean_copy_of(saved: dict, original: dict):
     assert all("execution" not in c["metadata"] for c in saved["cells"])
     assert "widgets" not in saved["metadata"]
     # everything else is kept: sources, cell ids, tags, mystnb figure metadata, notebook metadata
-    strip = [{k: v for k, v in c.items() if k not in ("outputs", "execution_count")} for c in original["cells"]]
+    strip = [{k: v for k, v in c.items() if k not in ("outputs", "execution_count")}
+             for c in original["cells"]]
     for c in strip:
         c.get("metadata", {}).pop("execution", None)
     assert [{k: v for k, v in c.items() if k not in ("outputs", "execution_count")}
@@ -62,7 +62,8 @@ def test_saving_from_make_lab_writes_no_outputs(tmp_path):
     """Case 17 of issue 18: JupyterLab autosaved outputs into notebooks/ and make test then failed."""
     cm = contents_manager(tmp_path)
     nb = chapter_with_outputs()
-    asyncio.run(cm.save({"type": "notebook", "format": "json", "content": copy.deepcopy(nb)}, "chapter.ipynb"))
+    model = {"type": "notebook", "format": "json", "content": copy.deepcopy(nb)}
+    asyncio.run(cm.save(model, "chapter.ipynb"))
     saved = json.loads((tmp_path / "chapter.ipynb").read_text())
     assert_clean_copy_of(saved, nb)
     # and the repository's own check passes on what was written
