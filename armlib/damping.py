@@ -33,7 +33,6 @@ def _free_entries(n: int, kind: str) -> list[tuple[int, int]]:
     return [(i, j) for i in range(n) for j in range(i, n if kind == "symmetric" else i + 1)]
 
 
-@lru_cache(maxsize=None, typed=True)
 def damping_regressor(n: int, kind: str = "symmetric"):
     """``(Y_D, d, D, dqr)``: the n x p damping columns, their parameters, D and q'_r.
 
@@ -42,10 +41,16 @@ def damping_regressor(n: int, kind: str = "symmetric"):
     entries d11, ..., dnn. ``Y_D`` is ``(D q'_r).jacobian(d)``, checked: it is free
     of d and ``Y_D d - D q'_r`` expands to zero.
     """
+    # checked before the cache sees them: an unhashable kind gets a ValueError too
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise ValueError(f"n must be a positive integer, got {n!r}")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    return _damping_regressor(n, kind)
+
+
+@lru_cache(maxsize=None, typed=True)
+def _damping_regressor(n: int, kind: str):
     dqr = sp.Matrix(sp.symbols(f"dqr1:{n + 1}", real=True))
     D = sp.zeros(n, n)
     d = []
@@ -74,7 +79,7 @@ class DampedModel:
         for attr in ("n", "n_params", "regressor"):
             if not hasattr(base, attr):
                 raise ValueError(f"base must provide {attr}, got {base!r}")
-        if kind not in KINDS:
+        if not isinstance(kind, str) or kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
         self.base = base
         self.kind = kind

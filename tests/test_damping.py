@@ -46,6 +46,12 @@ def test_parameters_for_another_D_and_for_an_undamped_base():
 def test_bad_input_is_rejected():
     with pytest.raises(ValueError, match="kind"):
         DampedModel(TwoLinkArm(), "full")
+    # an unhashable kind is refused before the cache sees it, not a TypeError
+    for kind in (["symmetric"], np.array(["symmetric"]), None):
+        with pytest.raises(ValueError, match="kind must be one of"):
+            damping_regressor(2, kind)
+        with pytest.raises(ValueError, match="kind must be one of"):
+            DampedModel(TwoLinkArm(), kind)
     with pytest.raises(ValueError, match="diagonal"):
         DampedModel(TwoLinkArm(D=D_FULL), "diagonal").a
     with pytest.raises(ValueError, match="D must be symmetric"):
