@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import odeint, solve_ivp
 
-from . import fast
+from . import actuation, fast
 from .checks import integer, positive_or_inf, positive_scalar, time_grid, tolerance, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
@@ -88,7 +88,8 @@ class SimResult:
 
 def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out: int = 1001,
              t_eval=None, method: str | None = None, rtol: float = 1e-8, atol: float = 1e-10,
-             max_step: float = np.inf, disturbance=None, fused: bool = True) -> SimResult:
+             max_step: float = np.inf, disturbance=None, tau_max=None, sensor=None,
+             fused: bool = True) -> SimResult:
     """Integrate ``H q'' + C q' + D q' + g = tau (+ disturbance)`` in closed loop.
 
     ``controller(t, q, dq, z, ref) -> (tau, dz)`` with its initial state in
@@ -103,6 +104,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     ``max_step`` positive, or inf for no limit; ``n_out`` in 2..1e6, or
     ``t_eval``, 1 to 1e6 increasing times in [0, t_final].
 
+    The plant side (:mod:`armlib.actuation`): ``tau_max`` (a number or one per
+    joint) saturates the actuators, and the result's ``tau`` is then the
+    applied torque; ``sensor`` (an :class:`armlib.actuation.Sensor`) makes the
+    loop a sampled one with noisy measurements, its plant integrated by RK4
+    between samples (so ``method``, ``rtol``, ``atol`` and ``max_step`` do not
+    apply, and ``method`` must be None).
+
     ``fused=False`` forces the generic loop (plant and controller called
     separately), which is what the fused code is checked against.
 
@@ -115,9 +123,11 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
     if reference is not None and getattr(reference, "n", n) != n:
         raise ValueError(f"reference has {reference.n} joints, the plant {n}")
+    if sensor is not None and method is not None:
+        raise ValueError(f"method={method!r} does not apply to a sampled loop (sensor=...)")
     t_eval, method, rtol, atol, max_step = _solver_arguments(
         t_final, n_out, t_eval, method, rtol, atol, max_step, controller, 2 * n + z0.shape[0])
-    nz = z0.shape[0]
+    limit = None if tau_max is None else actuation.TorqueLimit(tau_max, n)
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
     reached = [0.0]  # the latest time the solver asked about, for the error message
@@ -125,12 +135,22 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     def generic(t, x):
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
         tau, dz = controller(t, q, dq, z, ref_at(t))
+        if limit is not None:
+            tau = limit(tau)
         if disturbance is not None:
             tau = tau + disturbance(t, q, dq)
         return np.concatenate((dq, forward(q, dq, tau), dz))
 
     x0 = np.concatenate((q0, dq0, z0))
-    loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
+    if sensor is not None:
+        t_grid, X, tau, nfev, t_reached = actuation.run_sampled(
+            plant, controller, ref_at, x0, t_eval, t_final, sensor, limit, disturbance)
+        if t_reached < t_final:
+            raise SimulationError(t_reached, t_final, "the state became non-finite")
+        return _result(t_grid, X, tau, reference, controller, plant, nfev,
+                       {"fused": False, "method": "sampled", "sensor": sensor})
+    plain = fused and disturbance is None and limit is None
+    loop = fast.compile_closed_loop(plant, controller, reference) if plain else None
     if loop is not None:
         _check_fused(loop, generic, x0, t_final)
     f = loop.rhs if loop is not None else generic
@@ -154,20 +174,26 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
             raise SimulationError(reached[0], t_final, f"the state overflowed ({exc})") from exc
     if not np.all(np.isfinite(X)):
         raise SimulationError(reached[0], t_final, "the state became non-finite")
-    q, dq, z = X[:, :n], X[:, n:2 * n], X[:, 2 * n:]
-    if reference is not None:
-        q_d, dq_d, ddq_d = reference.evaluate(t_grid)
-    else:
-        q_d = dq_d = ddq_d = None
     if loop is not None:
         tau = loop.tau(t_grid, X)
     else:
         tau = np.empty((t_grid.shape[0], n))
         for i, ti in enumerate(t_grid):
-            ref = None if q_d is None else (q_d[i], dq_d[i], ddq_d[i])
-            tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
-    return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
-                     ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method})
+            tau[i] = controller(ti, X[i, :n], X[i, n:2 * n], X[i, 2 * n:], ref_at(ti))[0]
+        tau = tau if limit is None else limit(tau)
+    return _result(t_grid, X, tau, reference, controller, plant, nfev,
+                   {"fused": loop is not None, "method": method})
+
+
+def _result(t_grid, X, tau, reference, controller, plant, nfev, extra) -> SimResult:
+    """The SimResult of a state history X = (q, q', z) on t_grid."""
+    n = plant.n
+    if reference is not None:
+        q_d, dq_d, ddq_d = reference.evaluate(t_grid)
+    else:
+        q_d = dq_d = ddq_d = None
+    return SimResult(t_grid, X[:, :n], X[:, n:2 * n], X[:, 2 * n:], tau, q_d, dq_d, ddq_d,
+                     controller, plant, nfev, extra)
 
 
 def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, controller, size):
