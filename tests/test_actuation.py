@@ -99,11 +99,12 @@ def test_the_controller_reads_the_noisy_state_at_the_sample_times():
     ctrl = Recorder()
     sensor = Sensor(100.0, sigma_q=1e-3, sigma_dq=1e-2, seed=3)
     r = simulate(arm, ctrl, 0.2, [0.3, -0.2], t_eval=np.linspace(0.0, 0.2, 21), sensor=sensor)
-    times = np.array([t for t, _, _ in ctrl.seen])
+    readings = ctrl.seen[-21:]            # (simulate may probe the controller first)
+    times = np.array([t for t, _, _ in readings])
     assert np.allclose(times, np.arange(21) / 100.0)        # one reading per sample (and one at the end)
     n_q, n_dq = sensor.noise(21, 2)
-    read_q = np.array([q for _, q, _ in ctrl.seen])
-    read_dq = np.array([dq for _, _, dq in ctrl.seen])
+    read_q = np.array([q for _, q, _ in readings])
+    read_dq = np.array([dq for _, _, dq in readings])
     assert np.allclose(read_q - r.q, n_q, atol=1e-12)        # t_eval = the sample times here
     assert np.allclose(read_dq - r.dq, n_dq, atol=1e-12)
 
