@@ -25,13 +25,15 @@ rate) raises ValueError naming the argument.
 from __future__ import annotations
 
 import math
-import numbers
 
 import numpy as np
 
-from .checks import positive_scalar, positive_vector, real_array
+from .checks import integer, positive_scalar, positive_vector, real_array
 
-__all__ = ["TorqueLimit", "Sensor", "run_sampled"]
+__all__ = ["TorqueLimit", "Sensor", "run_sampled", "MAX_SAMPLES"]
+
+#: the most samples of one sampled run (its noise is drawn in advance): 1e7, hours at 1 kHz
+MAX_SAMPLES = 10_000_000
 
 
 def _per_joint(name: str, value, n: int, *, allow_zero: bool) -> np.ndarray:
@@ -80,9 +82,7 @@ class Sensor:
         # checked now; their length against the arm's joints in noise()
         self.sigma_q = _sigma("sigma_q", sigma_q)
         self.sigma_dq = _sigma("sigma_dq", sigma_dq)
-        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        self.seed = int(seed)
+        self.seed = integer("seed", seed, 0)
         self.max_step = positive_scalar("max_step", max_step)
 
     def noise(self, count: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -111,6 +111,9 @@ def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=No
     n = plant.n
     h = 1.0 / sensor.rate
     count = max(1, int(np.ceil(t_final * sensor.rate - 1e-9)))   # hold intervals
+    if count > MAX_SAMPLES:
+        raise ValueError(f"rate = {sensor.rate:g} /s over t_final = {t_final:g} s is {count} samples, "
+                         f"more than {MAX_SAMPLES:.0e}")
     n_q, n_dq = sensor.noise(count + 1, n)                       # the last: a reading at t_final
     forward = plant.forward
     nfev = 0

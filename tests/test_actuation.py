@@ -79,6 +79,8 @@ def test_simulate_rejects_bad_plant_side_options(loop):
         simulate(arm, ctrl, 0.1, [0.0, 0.0], sensor=Sensor(1000.0, sigma_q=[1e-3] * 3), **run)
     with pytest.raises(ValueError, match="method"):
         simulate(arm, ctrl, 0.1, [0.0, 0.0], sensor=Sensor(1000.0), method="RK45", **run)
+    with pytest.raises(ValueError, match="rate"):                 # 1e9 samples
+        simulate(arm, ctrl, 1.0, [0.0, 0.0], sensor=Sensor(1e9), **run)
 
 
 def test_noise_is_seeded_and_has_the_stated_deviation():
