@@ -10,6 +10,7 @@ written for. Checked there:
 * no visible code block, input or printed output, is wider than its box
   (nothing hides behind a horizontal scrollbar);
 * the page is under 15,000 px tall;
+* (on every other page too) no code block wider than its box;
 * no link on the page goes to a placeholder host;
 * the sections follow the skeleton: the first section is "Answer in brief",
   then the solution (one or more sections), then "The draft answer, checked",
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 import pytest
 
-from booksite import chapter_notebooks, placeholder_links
+from booksite import chapter_notebooks, placeholder_links, toc_pages
 
 VIEWPORT = {"width": 1280, "height": 900}
 ANSWER_WITHIN_PX = 1800
@@ -32,6 +33,7 @@ MAX_PAGE_HEIGHT_PX = 15000
 SKELETON = ["Answer in brief", "The draft answer, checked", "Beyond the problem", "Gain sliders"]
 
 CHAPTERS = [p.relative_to(p.parents[1]).with_suffix("").as_posix() for p in chapter_notebooks()]
+OTHER_PAGES = [d for d in toc_pages() if not d.startswith("notebooks/")]
 
 READING_JS = """() => {
   const article = document.querySelector('article.bd-article') || document.body;
@@ -62,12 +64,11 @@ READING_JS = """() => {
 }"""
 
 
-@pytest.fixture(scope="module")
-def reading(browser, site):
-    """docname -> the measurements of READING_JS, each chapter opened once."""
+def _measure(browser, site, docs):
+    """docname -> the measurements of READING_JS, each page opened once."""
     ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
     out = {}
-    for doc in CHAPTERS:
+    for doc in docs:
         page = ctx.new_page()
         page.goto(f"{site}/{doc}.html", wait_until="load")
         page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
@@ -75,6 +76,13 @@ def reading(browser, site):
         out[doc] = page.evaluate(READING_JS)
         page.close()
     ctx.close()
+    return out
+
+
+@pytest.fixture(scope="module")
+def reading(browser, site):
+    """docname -> the measurements of READING_JS for every chapter, printed."""
+    out = _measure(browser, site, CHAPTERS)
     for doc, r in out.items():
         print(f"{doc}: {r['height']} px tall at {VIEWPORT['width']} px, {r['codeLines']} visible code lines "
               f"in {r['blocks']} blocks, 'Answer in brief' at {r['answerTop']} px")
@@ -98,6 +106,14 @@ def test_chapter_reads_answer_first(reading, doc):
     problems += [f"link to a placeholder: {u}" for u in placeholder_links(r["links"])]
     problems += skeleton_problems(r["sections"])
     assert not problems, f"{doc}:\n  " + "\n  ".join(problems)
+
+
+@pytest.mark.parametrize("doc", OTHER_PAGES)
+def test_other_pages_have_no_wide_code(browser, site, doc):
+    """The front page, notation, lemmas and references: no code block scrolls sideways either."""
+    r = _measure(browser, site, [doc])[doc]
+    wide = [f"{w['kind']} code block {w['over']} px wider than its box: {w['longest']!r}" for w in r["wide"]]
+    assert not wide, f"{doc}:\n  " + "\n  ".join(wide)
 
 
 def skeleton_problems(sections: list[str]) -> list[str]:
