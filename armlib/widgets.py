@@ -1,40 +1,58 @@
 """Gain sliders that re-simulate and redraw one matplotlib figure in place.
 
 A notebook builds its figure once, draws the default gains as an ordinary
-cell output (what the static book shows), then wraps it:
+cell output, then wraps it; the panel is the last expression of its cell:
 
     panel = GainPanel(fig, redraw, K_D=slider(10, 1, 50), Lambda=slider(5, 1, 20))
-    panel            # sliders + live image, for a running kernel
+    panel
 
 ``redraw(**values)`` re-simulates and updates the figure's artists
 (``line.set_data``, ``text.set_text`` ...) rather than building a new figure.
-The panel renders the figure to PNG into an ``ipywidgets.Image`` with one kept
-Agg canvas, and blits: the artists that ``redraw`` changed are drawn over a
-kept picture of the rest of the figure (axes, ticks, labels), which is drawn
-again only when something in it changes (an axis limit, a label, a new
-artist). Tick labels are most of the cost of a full draw, so a move that only
-changes data costs the simulation plus a few milliseconds. ``steady_ylim``
-rescales an axis only when the data leaves it or shrinks to a small part of
-it, which keeps most moves on the blitting path and keeps one scale while a
-reader compares gains. ``python -m armlib.bench`` measures a move for each
-chapter (the target is 100 ms).
+
+One output, two renderings. The displayed panel carries the live widget view
+(sliders and a PNG image, for a running kernel: JupyterLab shows it) and, when
+the book is built (``armlib.frames``; the book's Sphinx extension sets
+``ARMLIB_FRAMES=1`` for its kernels), an HTML panel of precomputed frames,
+each rendered by this panel's own ``redraw`` and drawing code. The book's
+configuration takes the widget view out of the HTML ranking, so the static
+page shows the precomputed panel; no notebook change is needed for either.
+
+Drawing. The panel renders the figure with one kept Agg canvas at ``density``
+times the CSS size (2x: sharp text on high-density screens) into an
+``ipywidgets.Image``, and blits: a kept picture of the figure without its
+data artists (axes, ticks, labels, legends: what ``_static_key`` describes)
+is restored, and every data artist (lines, patches, collections, texts,
+images of the axes and of the figure) is drawn over it, in matplotlib's own
+order, with the legends' pixels pasted back on top. The kept picture is drawn
+again only when something it depends on changes (an axis limit, a label, a
+locator), and the last few of them are kept, so a move back to an earlier
+scale needs no new drawing. Every picture has this one make-up whatever the
+history of moves, so a blitted picture has exactly the pixels of a full draw
+of the same state (tested). ``steady_ylim`` rescales an axis only when the
+data leaves it or shrinks to a small part of it. ``python -m armlib.bench``
+measures blitted and full-draw moves for each chapter (the target is 100 ms).
 """
 
 from __future__ import annotations
 
+import collections
 import contextlib
-import io
+import html
 import math
+import struct
 import time
+import zlib
 
 import ipywidgets as widgets
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.text import Text
 from matplotlib.ticker import MaxNLocator
-from PIL import Image
+
+from . import frames as _frames
 
 __all__ = ["GainPanel", "slider", "log_slider", "steady_ylim"]
+
+_KEPT_BACKGROUNDS = 6
 
 
 def slider(value, min, max, step=None, description=None, **kw):
@@ -96,109 +114,220 @@ def steady_ylim(ax, fill: float = 0.4, nbins: int = 5) -> bool:
     return new != (y0, y1)
 
 
-def _leaves(fig):
-    """The artists a ``redraw`` updates: every axes' lines, patches, texts, ... and the figure's own."""
-    for ax in fig.axes:
-        for group in (ax.lines, ax.patches, ax.collections, ax.texts, ax.images, ax.artists):
-            yield from group
-    for group in (fig.lines, fig.patches, fig.texts, fig.images, fig.artists):
-        yield from group
+def _data_artists(owner, groups):
+    """The owner's data artists (members of ``groups``) in matplotlib's drawing order."""
+    members = {id(a) for group in groups for a in group}
+    found = [a for a in owner.get_children() if id(a) in members]
+    return sorted(found, key=lambda a: a.get_zorder())       # stable: insertion order among equals
 
 
-def _static_key(fig, leaves):
-    """Everything a kept background picture depends on besides the leaf artists' own contents.
+def _layers(fig):
+    """Per axes (in drawing order) its data artists, then the figure's own: what every picture redraws."""
+    axes = sorted(fig.axes, key=lambda a: a.get_zorder())
+    per_axes = [(ax, _data_artists(ax, (ax.lines, ax.patches, ax.collections, ax.texts, ax.images,
+                                         ax.artists))) for ax in axes]
+    own = _data_artists(fig, (fig.lines, fig.patches, fig.texts, fig.images, fig.artists))
+    return per_axes, own
 
-    Artists, locators, formatters and legends enter as the objects themselves
-    (compared by identity, and kept alive by the key, so a new object can never
-    pass for an old one that happened to live at the same address).
+
+def _legend_key(leg):
+    return None if leg is None else (leg, leg.get_visible(), tuple(t.get_text() for t in leg.get_texts()))
+
+
+def _static_key(fig, axes):
+    """Everything the kept picture (the figure without its data artists) depends on.
+
+    Locators, formatters and legends enter as the objects themselves (compared
+    by identity, and kept alive by the key, so a new object can never pass
+    for an old one that happened to live at the same address).
     """
-    key = [tuple(fig.get_size_inches()), fig.dpi, tuple(a for a in leaves if a.get_visible())]
-    for ax in fig.axes:
-        axes_key = [ax.get_visible(), ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(),
+    key = [tuple(fig.get_size_inches()), fig.dpi, tuple(fig.get_facecolor()),
+           tuple(_legend_key(leg) for leg in fig.legends)]
+    for ax in axes:
+        axes_key = [ax, ax.get_visible(), ax.get_position().bounds, ax.get_xlim(), ax.get_ylim(),
                     ax.get_xscale(), ax.get_yscale(), ax.get_xlabel(), ax.get_ylabel(),
-                    ax.get_title("left"), ax.get_title(), ax.get_title("right")]
+                    ax.get_title("left"), ax.get_title(), ax.get_title("right"), ax.axison]
         for axis in (ax.xaxis, ax.yaxis):
             axes_key += [axis.get_major_locator(), axis.get_minor_locator(),
                          axis.get_major_formatter(), axis.get_minor_formatter()]
-        leg = ax.get_legend()
-        axes_key.append(None if leg is None else (leg, tuple(t.get_text() for t in leg.get_texts())))
+        axes_key.append(_legend_key(ax.get_legend()))
         key.append(tuple(axes_key))
-    key.append(tuple((leg, tuple(t.get_text() for t in leg.get_texts())) for leg in fig.legends))
     return tuple(key)
+
+
+def _png(pixels: np.ndarray, level: int = 1) -> bytes:
+    """A PNG of an (H, W, 3|4) uint8 array: no row filter, zlib at ``level``.
+
+    Plots are mostly flat colour, where the unfiltered rows compress about as
+    well as Pillow's adaptive filters, at half the encoding time.
+    """
+    h, w, c = pixels.shape
+    raw = np.empty((h, w * c + 1), np.uint8)
+    raw[:, 0] = 0                                             # filter type "none" on every row
+    raw[:, 1:] = pixels.reshape(h, w * c)
+
+    def chunk(tag, data):
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
+            + chunk(b"IEND", b""))
+
+
+def _describe(values, sliders) -> str:
+    return ", ".join(f"{sliders[n].description or n} = {_readout(sliders[n], v)}" for n, v in values.items())
+
+
+def _readout(s, value) -> str:
+    """The value as the slider's readout format gives it (Python's reading; 1000, not 1e+03)."""
+    fmt = getattr(s, "readout_format", None) or ".3g"
+    try:
+        text = format(value, fmt)
+    except (TypeError, ValueError):
+        text = f"{value:.3g}" if isinstance(value, float) else str(value)
+    if "e+" in text and abs(float(text)) < 1e15:
+        text = np.format_float_positional(float(text), trim="-")
+    return text
 
 
 class GainPanel:
     """Sliders bound to ``redraw(**values)`` on a reused figure.
 
+    Arguments: ``dpi`` is the figure's size on screen in CSS pixels per
+    inch, ``density`` how many image pixels go to a CSS pixel (2: sharp
+    text on high-density screens); ``blit=False`` draws the whole figure on
+    every update. For the static book (``armlib.frames``): ``frames``
+    (None: when ``ARMLIB_FRAMES=1``, as in the book build; True/False
+    force it), ``positions`` per slider (>= 9), and ``grid``, a pair of slider
+    names that also get every combination of ``grid_positions`` (>= 7) values.
+
     Attributes: ``sliders`` (name -> widget), ``image`` (the PNG view),
-    ``status`` (an error of the last ``redraw``, if any), ``widget`` (the whole
+    ``status`` (why the last move failed, if it did), ``widget`` (the whole
     panel), ``last_ms`` (the last update, value change to new PNG, in ms),
     split into ``last_redraw_ms`` (``redraw``: simulation and artist updates)
     and ``last_png_ms`` (figure to PNG); ``last_full_draw`` (whether that PNG
-    needed a full draw, or was blitted) and ``full_draws`` (how many updates
-    so far drew the whole figure). ``blit=False`` draws the whole figure on
-    every update.
+    needed a new kept picture, or was blitted) and ``full_draws`` (how many
+    updates so far drew one).
+
+    A move that fails (``redraw`` or the drawing raises) is reported in the
+    status line with the gains that failed, and the sliders go back to the
+    last gains that drew, whose figure is shown again: readouts and figure
+    always agree.
     """
 
-    def __init__(self, fig, redraw, dpi: float = 72, blit: bool = True, **sliders):
+    def __init__(self, fig, redraw, dpi: float = 72, blit: bool = True, density: float = 2,
+                 frames=None, positions: int = _frames.MIN_POSITIONS, grid=None,
+                 grid_positions: int = _frames.MIN_GRID, **sliders):
         if not sliders:
             raise ValueError("GainPanel needs at least one slider")
         if not callable(redraw):
             raise ValueError(f"GainPanel: redraw must be callable, got {type(redraw).__name__}")
+        for label, v in (("dpi", dpi), ("density", density)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"GainPanel: {label} must be a positive number, got {v!r}")
+        _frames.wanted(frames)                                   # checks the flag
+        if isinstance(positions, bool) or not isinstance(positions, int) or positions < _frames.MIN_POSITIONS:
+            raise ValueError(f"GainPanel: positions must be an integer >= {_frames.MIN_POSITIONS}, got {positions!r}")
+        if isinstance(grid_positions, bool) or not isinstance(grid_positions, int) or grid_positions < _frames.MIN_GRID:
+            raise ValueError(f"GainPanel: grid_positions must be an integer >= {_frames.MIN_GRID}, "
+                             f"got {grid_positions!r}")
+        if grid is not None and (isinstance(grid, str) or len(tuple(grid)) != 2 or len(set(grid)) != 2
+                                 or any(g not in sliders for g in grid)):
+            raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, got {grid!r}")
         self.fig = fig
         self.redraw_fn = redraw
-        self.dpi = dpi
-        self.blit = blit
+        self.dpi, self.density, self.blit = dpi, density, blit
+        self.frames, self.positions, self.grid, self.grid_positions = frames, positions, grid, grid_positions
         self.sliders = sliders
         for name, s in sliders.items():
             if not s.description:
                 s.description = name
             s.observe(self._changed, names="value")
-        self.image = widgets.Image(format="png")
+        w, h = fig.get_size_inches() * dpi
+        self.css_size = (round(w), round(h))
+        self.image = widgets.Image(format="png", width=str(self.css_size[0]))
         self.status = widgets.HTML()
         self.widget = widgets.VBox([widgets.HBox(list(sliders.values()), layout=widgets.Layout(flex_flow="row wrap")),
                                     self.status, self.image])
         self.last_ms = self.last_redraw_ms = self.last_png_ms = float("nan")
         self.last_full_draw, self.full_draws, self.updates = True, 0, 0
         self._agg = None
-        self._bg = self._bg_key = None          # kept background picture and what it depends on
-        self._dynamic: list = []                 # artists drawn over it, in drawing order
-        self._legend_pixels: list = []           # legends' pixels, pasted over the artists of their axes
-        if blit:
-            with self._agg_canvas() as agg:      # a clean start: afterwards only what redraw changes is stale
-                agg.draw()
+        self._kept = collections.OrderedDict()   # static key -> (picture, legend pixels), most recent last
+        self._shown = None                       # the values of the figure on show
+        self._holding = False                    # True while the panel sets its own sliders back
         self.update()
 
+    @property
+    def pixel_dpi(self) -> float:
+        """The dpi of the rendered picture: CSS pixels per inch times the density."""
+        return self.dpi * self.density
+
     def invalidate(self):
-        """Forget the kept background: the next update draws the whole figure.
+        """Forget the kept pictures: the next update draws the whole figure.
 
         Needed only after changing the figure outside ``redraw`` in a way the
         panel cannot see (``_static_key`` lists what it does see).
         """
-        self._bg = self._bg_key = None
+        self._kept.clear()
 
     def values(self) -> dict:
         return {name: s.value for name, s in self.sliders.items()}
 
     def _changed(self, _change):
-        self.update()
+        if not self._holding:
+            self.update()
 
     def update(self):
-        """Re-simulate, redraw the artists, refresh the image (and time it)."""
+        """Re-simulate, redraw the artists, refresh the image (and time it).
+
+        Any exception of ``redraw`` or of the drawing is caught and reported
+        in ``status``; the sliders then go back to the values on show.
+        """
+        values = self.values()
         t0 = time.perf_counter()
+        t1 = None
         try:
-            self.redraw_fn(**self.values())
-            msg = ""
-        except Exception as exc:  # a bad slider combination: its error is shown above the figure
-            msg = f"<span style='color:#b00'>{type(exc).__name__}: {exc}</span>"
-        t1 = time.perf_counter()
-        png = self.png()
-        t2 = time.perf_counter()
-        self.image.value = png
-        self.last_redraw_ms, self.last_png_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
+            self.redraw_fn(**values)
+            t1 = time.perf_counter()
+            png = self.png()
+        except Exception as exc:  # a bad slider combination, or an artist that cannot be drawn
+            self._failed(values, exc, "redraw" if t1 is None else "drawing")
+        else:
+            t2 = time.perf_counter()
+            self.image.value = png
+            self.image.layout.visibility = "visible"
+            self._shown = values
+            self.status.value = ""
+            self.last_redraw_ms, self.last_png_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         self.last_ms = (time.perf_counter() - t0) * 1e3
-        self.status.value = msg
         self.updates += 1
+
+    def _failed(self, values, exc, stage):
+        self.invalidate()                        # a draw that raised may have left the canvas half done
+        self.last_redraw_ms = self.last_png_ms = float("nan")
+        msg = f"{_describe(values, self.sliders)}: {stage} failed: {type(exc).__name__}: {exc}"
+        back = self._shown
+        if back is not None and back != values:
+            self._holding = True
+            try:
+                for name, v in back.items():
+                    self.sliders[name].value = v
+            finally:
+                self._holding = False
+            try:
+                self.redraw_fn(**back)
+                self.image.value = self.png()
+                msg += f". The sliders are back at {_describe(back, self.sliders)}."
+            except Exception as exc2:
+                self.invalidate()
+                self.image.layout.visibility = "hidden"
+                self._shown = None
+                msg += f". Going back failed too ({type(exc2).__name__}: {exc2}); no figure is shown."
+        else:
+            self.image.layout.visibility = "hidden"   # no figure that matches the readouts
+            self._shown = None
+            msg += ". No figure is shown."
+        self.status.value = f"<span style='color:#b00'>{html.escape(msg)}</span>"
 
     def arrow_moves(self, name: str, count: int) -> list:
         """``count`` presses of ArrowRight on slider ``name``, as ``(name, value)`` moves.
@@ -221,19 +350,21 @@ class GainPanel:
             out.append((name, 10 ** v if log else v))
         return out
 
-    def time_moves(self, moves, restore: bool = True) -> dict:
+    def time_moves(self, moves, restore: bool = True, full_draw: bool = False) -> dict:
         """Move sliders one at a time, as a reader would, and time each update.
 
         ``moves`` is a sequence of ``(name, value)``. Each move is timed from
         setting the value to the new PNG in the panel's image: wall clock
         (``ms``) and this process's CPU time (``cpu_ms``, what the wall time
         would be on an idle machine), with ``redraw_ms``/``png_ms`` and whether
-        the figure was drawn in full or blitted. Returns the medians
-        (``median_ms``, ``cpu_ms``, ``redraw_ms``, ``png_ms``), ``blit_ms`` and
-        ``full_ms`` (medians over the blitted and the fully drawn moves, NaN
-        when there were none), their counts, ``max_ms``, the per-move records
-        and the error messages of moves whose ``redraw`` failed. With
-        ``restore``, the sliders are then set back to where they were.
+        the figure was drawn in full or blitted. With ``full_draw``, the kept
+        pictures are forgotten before each move, so every move draws the
+        whole figure. Returns the medians (``median_ms``, ``cpu_ms``,
+        ``redraw_ms``, ``png_ms``), ``blit_ms`` and ``full_ms`` (medians over
+        the blitted and the fully drawn moves, NaN when there were none),
+        their counts, ``max_ms``, the per-move records and the error messages
+        of moves that failed. With ``restore``, the sliders are then set back
+        to where they were.
 
         Raises ValueError for an unknown slider name or a move that does not
         change its slider's value (the widget fires no update, so there is
@@ -244,13 +375,15 @@ class GainPanel:
             for k, (name, value) in enumerate(moves):
                 if name not in self.sliders:
                     raise ValueError(f"time_moves: move {k} names slider {name!r}; the panel has {list(self.sliders)}")
+                if full_draw:
+                    self.invalidate()
                 n0, t0, c0 = self.updates, time.perf_counter(), time.process_time()
                 self.sliders[name].value = value
                 wall, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
                 if self.updates == n0:
                     raise ValueError(f"time_moves: move {k} ({name} = {value!r}) leaves the slider at "
                                      f"{self.sliders[name].value!r}, so nothing is redrawn")
-                records.append(dict(name=name, value=self.sliders[name].value, ms=wall, cpu_ms=cpu,
+                records.append(dict(name=name, value=value, ms=wall, cpu_ms=cpu,
                                     redraw_ms=self.last_redraw_ms, png_ms=self.last_png_ms,
                                     full_draw=self.last_full_draw, error=self.status.value))
         finally:
@@ -270,9 +403,10 @@ class GainPanel:
                     max_ms=max(r["ms"] for r in records), moves=len(records), records=records,
                     errors=[r["error"] for r in records if r["error"]])
 
+    # ------------------------------------------------------------------ drawing
     @contextlib.contextmanager
     def _agg_canvas(self):
-        """The kept Agg canvas, attached to the figure at the panel's dpi for the duration."""
+        """The kept Agg canvas, attached to the figure at the panel's pixel dpi for the duration."""
         fig, shown = self.fig, self.fig.canvas
         if isinstance(shown, FigureCanvasAgg):
             agg = shown
@@ -283,76 +417,70 @@ class GainPanel:
             fig.set_canvas(agg)
         dpi = fig.dpi
         try:
-            if dpi != self.dpi:
-                fig.set_dpi(self.dpi)
+            if dpi != self.pixel_dpi:
+                fig.set_dpi(self.pixel_dpi)
             yield agg
         finally:
             if fig.dpi != dpi:
                 fig.set_dpi(dpi)
             fig.set_canvas(shown)
 
+    def render(self) -> np.ndarray:
+        """The figure as it stands, as the panel draws it: an (H, W, 3) uint8 array (4 if transparent).
+
+        ``fig.canvas`` and ``fig.dpi`` are restored afterwards, so the figure
+        displays as before. The array is a copy.
+        """
+        with self._agg_canvas() as agg:
+            self._draw(agg)
+            rgba = np.asarray(agg.buffer_rgba())
+            opaque = self.fig.get_facecolor()[3] == 1
+            return rgba[..., :3].copy() if opaque else rgba.copy()
+
     def png(self) -> bytes:
-        """The figure as PNG at ``self.dpi``, drawn by an Agg canvas kept for the panel's lifetime.
+        """The figure as PNG at ``pixel_dpi``, drawn by an Agg canvas kept for the panel's lifetime.
 
         ``fig.savefig`` would cost about twice as much per move: on an
         inline-backend figure it makes a new renderer every time (so every tick
         label's layout is computed afresh), and with a layout engine it draws
-        the figure twice. ``fig.canvas`` and ``fig.dpi`` are restored
-        afterwards, so the figure displays as before.
+        the figure twice. The fastest zlib level: the PNG only travels to the page.
 
-        Blitting. The artists changed since the last draw are the stale ones
-        among the axes' and the figure's own artists (lines, patches, texts,
-        collections, images). If each of them was drawn over the kept
-        background last time, and nothing the background depends on has
-        changed (``_static_key``: axes limits, scales, locators, labels,
-        titles, legends, which artists are visible), the background is
-        restored, those artists are drawn, and the pixels of their axes'
-        legends are pasted back on top. Otherwise the whole figure is drawn
-        once more without the changed artists (those changed before, and the
-        axes' and figure's texts) to make a new background, and the same
-        steps follow. So every picture has
-        the same make-up, and a blitted PNG has exactly the pixels of a full
-        draw of the same state (tested). It differs from ``savefig`` only
-        where a changed line crosses a grid line, tick or spine, which it
-        covers, and under a legend, which hides the lines completely (as
-        with ``framealpha=1``).
+        The picture differs from ``savefig`` only where a data artist crosses
+        a spine or a tick (it is drawn above them) and under a legend, which
+        hides the data artists completely (as with ``framealpha=1``).
         """
-        with self._agg_canvas() as agg:
-            self._draw(agg)
-            w, h = agg.get_width_height(physical=True)
-            image = Image.frombuffer("RGBA", (w, h), agg.buffer_rgba(), "raw", "RGBA", 0, 1)
-            if self.fig.get_facecolor()[3] == 1:
-                image = image.convert("RGB")     # opaque figure: no alpha channel to encode
-        buf = io.BytesIO()
-        # fastest zlib level: the PNG only travels to the page, and encoding is a few ms less
-        image.save(buf, format="png", compress_level=1)
-        return buf.getvalue()
+        return _png(self.render(), level=1)
 
     def _draw(self, agg):
         fig = self.fig
-        leaves = list(_leaves(fig))
-        changed = [a for a in leaves if a.stale and a.get_visible()]
-        key = _static_key(fig, leaves)
-        known = {id(a) for a in self._dynamic}          # the list keeps them alive: ids stay theirs
-        if self.blit and self._bg is not None and key == self._bg_key and all(id(a) in known for a in changed):
-            agg.restore_region(self._bg)
-            self._draw_dynamic(agg)
+        per_axes, own = _layers(fig)
+        axes = [ax for ax, _ in per_axes]
+        key = _static_key(fig, axes)
+        kept = self._kept.get(key) if self.blit else None
+        if kept is None:
+            self.last_full_draw, self.full_draws = True, self.full_draws + 1
+            if not self.blit:
+                agg.draw()
+                return
+            kept = self._keep_background(agg, fig, per_axes, own)
+        else:
+            self._kept.move_to_end(key)
             self.last_full_draw = False
-            return
-        self.last_full_draw, self.full_draws = True, self.full_draws + 1
-        if not self.blit:
-            agg.draw()
-            return
-        # the new background leaves out every artist that has changed so far
-        alive = {id(a) for a in leaves}
-        dynamic = {id(a): a for a in self._dynamic if id(a) in alive}
-        dynamic.update((id(a), a) for a in changed)
-        # texts too, changed or not: a redraw often rewrites a title to the same string first and to
-        # a new one on the next move, which would otherwise cost one more full draw; they are cheap
-        dynamic.update((id(a), a) for a in leaves if isinstance(a, Text) and a.get_visible())
-        order = {id(a): i for i, a in enumerate(leaves)}
-        self._dynamic = sorted(dynamic.values(), key=lambda a: (_owner_rank(fig, a), a.get_zorder(), order[id(a)]))
-        hidden = [a for a in self._dynamic if not a.get_animated()]
+        picture, legend_pixels = kept
+        renderer = agg.get_renderer()
+        agg.restore_region(picture)
+        for _, artists in per_axes:
+            for a in artists:
+                a.draw(renderer)
+        for region in legend_pixels:
+            agg.restore_region(region)
+        for a in own:
+            a.draw(renderer)
+
+    def _keep_background(self, agg, fig, per_axes, own):
+        """Draw the figure without its data artists and keep the picture (and the legends' pixels)."""
+        data = [a for _, artists in per_axes for a in artists] + own
+        hidden = [a for a in data if not a.get_animated()]
         for a in hidden:
             a.set_animated(True)
         try:
@@ -361,31 +489,94 @@ class GainPanel:
             for a in hidden:
                 a.set_animated(False)
         renderer = agg.get_renderer()
-        self._bg = agg.copy_from_bbox(fig.bbox)
-        self._bg_key = _static_key(fig, leaves)   # after the draw: a layout engine may move axes
-        # a legend stays above the lines of its axes: its pixels (box and what lies under it) are
+        picture = agg.copy_from_bbox(fig.bbox)
+        # a legend stays above the data of its axes: its pixels (box and what lies under it) are
         # pasted back after them, so it is never drawn again (legends are most of a blit's cost)
-        owners = {a.axes for a in self._dynamic}
-        legends = [ax.get_legend() for ax in fig.axes if ax in owners and ax.get_legend() is not None]
-        self._legend_pixels = [agg.copy_from_bbox(leg.get_window_extent(renderer).padded(1))
-                               for leg in legends if leg.get_visible()]
-        self._draw_dynamic(agg)
+        legends = [ax.get_legend() for ax, _ in per_axes if ax.get_legend() is not None]
+        legend_pixels = [agg.copy_from_bbox(leg.get_window_extent(renderer).padded(1))
+                         for leg in legends if leg.get_visible()]
+        axes = [ax for ax, _ in per_axes]
+        self._kept[_static_key(fig, axes)] = kept = (picture, legend_pixels)  # after the draw: layouts move axes
+        while len(self._kept) > _KEPT_BACKGROUNDS:
+            self._kept.popitem(last=False)
+        return kept
 
-    def _draw_dynamic(self, agg):
-        renderer = agg.get_renderer()
-        in_axes = [a for a in self._dynamic if a.axes is not None]
-        for a in in_axes:
-            a.draw(renderer)
-        for region in self._legend_pixels:
-            agg.restore_region(region)
-        for a in self._dynamic[len(in_axes):]:
-            a.draw(renderer)
+    # ------------------------------------------------------------ static book
+    def frame(self, values: dict) -> np.ndarray:
+        """The picture this panel shows when moved from its defaults straight to ``values``.
 
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
+        The defaults are the values on show when the precomputed frames are
+        made (``static_html``); the figure is first put back in that state
+        (``redraw`` at the defaults, then the axes limits as they were), so
+        that a frame does not depend on the frames drawn before it.
+        """
+        self._back_to_defaults()
+        self.redraw_fn(**values)
+        return self.render()
 
+    _defaults = None
 
-def _owner_rank(fig, artist):
-    """Drawing order of the artist's owner: its axes' place in ``fig.axes``, figure artists last."""
-    ax = getattr(artist, "axes", None)
-    return fig.axes.index(ax) if ax is not None and ax in fig.axes else len(fig.axes)
+    def _back_to_defaults(self):
+        if self._defaults is None:
+            raise ValueError("GainPanel.frame is for use inside static_html")
+        defaults, limits = self._defaults
+        self.redraw_fn(**defaults)
+        for ax, (xlim, ylim, autox, autoy) in limits.items():
+            ax.set_xlim(xlim, auto=None)
+            ax.set_ylim(ylim, auto=None)
+            ax.set_autoscalex_on(autox)
+            ax.set_autoscaley_on(autoy)
+
+    def axes_for_frames(self) -> list:
+        """The sliders as ``armlib.frames.Axis``: positions over each live range, with the defaults."""
+        out = []
+        grid = tuple(self.grid or ())
+        for name, s in self.sliders.items():
+            log = isinstance(s, widgets.FloatLogSlider)
+            if log and getattr(s, "base", 10) != 10:
+                raise ValueError(f"GainPanel frames: slider {name!r} is a log slider of base {s.base}; only 10 is supported")
+            if not all(hasattr(s, k) for k in ("min", "max", "step", "value")):
+                raise ValueError(f"GainPanel frames: slider {name!r} ({type(s).__name__}) has no numeric range")
+            step = float(s.step) if s.step else None
+            pos = _frames.positions(s.min, s.max, s.value, self.positions, step=step, log=log)
+            if len(pos) < _frames.MIN_POSITIONS:
+                raise ValueError(f"GainPanel frames: slider {name!r} has only {len(pos)} distinct positions "
+                                 f"(its step {s.step} is too coarse for {self.positions})")
+            on_grid = []
+            if name in grid:
+                on_grid = _frames.positions(s.min, s.max, s.value, self.grid_positions, step=step, log=log)
+                pos = sorted(set(pos) | set(on_grid))
+            if isinstance(s, widgets.IntSlider):
+                pos = sorted({int(round(v)) for v in pos})
+                on_grid = sorted({int(round(v)) for v in on_grid})
+            out.append(_frames.Axis(name=name, label=s.description or name, values=tuple(pos),
+                                    texts=tuple(_readout(s, v) for v in pos), default=pos.index(s.value),
+                                    grid=tuple(pos.index(v) for v in on_grid)))
+        return out
+
+    def static_html(self) -> str:
+        """The precomputed panel (``armlib.frames.static_panel``), rendered by this panel's ``redraw``.
+
+        Afterwards the panel is back at the values it showed before.
+        """
+        axes = self.axes_for_frames()
+        start = self.values()
+        if self._shown != start:
+            raise ValueError(f"GainPanel: no figure on show at {_describe(start, self.sliders)} "
+                             f"({self.status.value}), so there are no defaults to make frames from")
+        self._defaults = (start, {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_autoscalex_on(),
+                                       ax.get_autoscaley_on()) for ax in self.fig.axes})
+        try:
+            return _frames.static_panel(axes, self.frame, grids=[tuple(self.grid)] if self.grid else [],
+                                        css_size=self.css_size, title="The panel's figure")
+        finally:
+            self._back_to_defaults()
+            self._defaults = None
+            self.image.value = self.png()
+
+    def _repr_mimebundle_(self, include=None, exclude=None, **kwargs):
+        bundle = self.widget._repr_mimebundle_(include=include, exclude=exclude, **kwargs)
+        if _frames.wanted(self.frames):
+            bundle = dict(bundle or {})
+            bundle["text/html"] = self.static_html()
+        return bundle

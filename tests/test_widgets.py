@@ -1,4 +1,4 @@
-"""GainPanel's blitting against full draws, steady_ylim, and time_moves."""
+"""GainPanel: blitting against full draws, failures, pixel density, steady_ylim, time_moves."""
 
 import io
 
@@ -75,7 +75,7 @@ def test_blitted_picture_shows_the_new_state(panel):
     assert (before != after).any(axis=-1).mean() > 0.005        # the lines and the title moved
     # against savefig of the same state: equal except where lines cross grid, ticks and the legend
     buf = io.BytesIO()
-    panel.fig.savefig(buf, format="png", dpi=panel.dpi)
+    panel.fig.savefig(buf, format="png", dpi=panel.pixel_dpi)
     ref = pixels(buf.getvalue())
     assert ref.shape == after.shape
     assert (ref != after).any(axis=-1).mean() < 0.03
@@ -97,18 +97,43 @@ def test_rescaled_axis_draws_the_whole_figure(panel):
         plt.close(fresh.fig)
 
 
-def test_a_newly_changed_artist_is_redrawn(panel):
+def test_an_artist_that_changes_only_sometimes_is_blitted_and_correct(panel):
     panel.sliders["k"].value = 1.01
     n = panel.full_draws
     panel.sliders["c"].value = -0.3                              # the dashed line moves for the first time
-    assert panel.last_full_draw and panel.full_draws == n + 1
+    assert not panel.last_full_draw and panel.full_draws == n      # every data artist is drawn on each move
     moved = pixels(panel.image.value)
-    panel.sliders["c"].value = -0.2                              # now it is known: blitted
-    assert not panel.last_full_draw
     panel.invalidate()
-    panel.sliders["c"].value = -0.3
+    panel.update()
     assert panel.last_full_draw
     assert np.array_equal(moved, pixels(panel.image.value))
+
+
+def test_picture_does_not_depend_on_the_moves_before():
+    a, b = new_panel(), new_panel()
+    try:
+        start = pixels(b.image.value)
+        for name, v in (("k", 1.01), ("c", 0.6), ("k", 1.02), ("c", 0.5), ("k", 1.0)):
+            a.sliders[name].value = v                            # small moves: the axes keep their limits
+        assert [ax.get_ylim() for ax in a.fig.axes] == [ax.get_ylim() for ax in b.fig.axes]
+        assert np.array_equal(pixels(a.image.value), start)
+    finally:
+        plt.close(a.fig)
+        plt.close(b.fig)
+
+
+def test_a_move_back_to_an_earlier_scale_reuses_its_picture(panel):
+    panel.sliders["k"].value = 2.9                               # rescales the estimates' axis
+    assert panel.last_full_draw
+    n = panel.full_draws
+    panel.sliders["k"].value = 1.0                               # shrinks the axis again
+    assert panel.last_full_draw and panel.full_draws == n + 1
+    panel.sliders["k"].value = 2.9                               # the first rescaled picture is kept
+    assert panel.full_draws == n + 1 and not panel.last_full_draw
+    drawn = pixels(panel.image.value)
+    panel.invalidate()
+    panel.update()
+    assert np.array_equal(drawn, pixels(panel.image.value))
 
 
 def test_without_blit_every_move_draws_in_full():
@@ -127,11 +152,22 @@ def test_panel_restores_canvas_and_dpi(panel):
     canvas, dpi = panel.fig.canvas, panel.fig.dpi
     panel.sliders["k"].value = 1.2
     assert panel.fig.canvas is canvas and panel.fig.dpi == dpi
-    w, h = panel.fig.get_size_inches() * panel.dpi
+    w, h = panel.fig.get_size_inches() * panel.pixel_dpi
     assert pixels(panel.image.value).shape[:2] == (round(h), round(w))
 
 
-def test_failing_redraw_is_reported_not_raised():
+def test_png_is_drawn_at_twice_its_css_size(panel):
+    assert panel.density == 2 and panel.pixel_dpi == 2 * panel.dpi
+    w_css, h_css = panel.css_size
+    assert (w_css, h_css) == (round(8 * panel.dpi), round(3 * panel.dpi))
+    assert panel.image.width == str(w_css)                      # the page shows it at its CSS size
+    assert pixels(panel.image.value).shape[:2] == (2 * h_css, 2 * w_css)
+    assert np.array_equal(pixels(panel.image.value), panel.render())   # the PNG holds render()'s pixels
+    with pytest.raises(ValueError, match="density must be a positive number"):
+        GainPanel(panel.fig, panel.redraw_fn, density=0, k=slider(1.0, 0.5, 3.0))
+
+
+def test_failing_redraw_is_reported_and_the_sliders_go_back():
     fig, ax = plt.subplots()
     line, = ax.plot([0, 1], [0, 1])
 
@@ -142,10 +178,51 @@ def test_failing_redraw_is_reported_not_raised():
 
     p = GainPanel(fig, redraw, k=slider(1.0, 0.0, 3.0, 0.5))
     try:
-        p.sliders["k"].value = 2.5
-        assert "ValueError: k too large" in p.status.value
         p.sliders["k"].value = 1.5
-        assert p.status.value == ""
+        shown = pixels(p.image.value)
+        p.sliders["k"].value = 2.5
+        assert "k = 2.5: redraw failed: ValueError: k too large" in p.status.value
+        assert "back at k = 1.5" in p.status.value
+        assert p.sliders["k"].value == 1.5                      # readout and figure agree again
+        assert np.array_equal(pixels(p.image.value), shown)
+        p.sliders["k"].value = 0.5
+        assert p.status.value == "" and p.image.layout.visibility == "visible"
+    finally:
+        plt.close(fig)
+
+
+def test_failing_drawing_is_reported_and_the_figure_matches_the_readout():
+    # issue 18, case 4: an artist that cannot be drawn (x and y of different lengths)
+    fig, ax = plt.subplots()
+    line, = ax.plot([0, 1, 2], [0, 1, 2])
+
+    def redraw(k):
+        line.set_data([0, 1, 2], [0, k] if k > 2 else [0, k, k])
+
+    p = GainPanel(fig, redraw, k=slider(1.0, 0.0, 3.0, 0.5))
+    try:
+        shown = pixels(p.image.value)
+        p.sliders["k"].value = 2.5
+        assert "k = 2.5: drawing failed:" in p.status.value and "back at k = 1" in p.status.value
+        assert p.sliders["k"].value == 1.0
+        assert np.array_equal(pixels(p.image.value), shown)
+        res = p.time_moves([("k", 3.0), ("k", 1.5)])
+        assert len(res["errors"]) == 1 and "k = 3: drawing failed" in res["errors"][0]
+        assert p.values() == {"k": 1.0} and p.status.value == ""
+    finally:
+        plt.close(fig)
+
+
+def test_failing_defaults_show_no_figure():
+    fig, ax = plt.subplots()
+
+    def redraw(k):
+        raise RuntimeError("no model for this test")
+
+    p = GainPanel(fig, redraw, k=slider(1.0, 0.0, 3.0, 0.5))
+    try:
+        assert "k = 1: redraw failed: RuntimeError: no model" in p.status.value
+        assert "No figure is shown" in p.status.value and p.image.layout.visibility == "hidden"
     finally:
         plt.close(fig)
 
@@ -156,6 +233,8 @@ def test_time_moves_counts_and_restores(panel):
     assert [r["full_draw"] for r in res["records"]] == [False, False, True]
     assert res["median_ms"] > 0 and res["blit_ms"] > 0 and res["full_ms"] > 0 and not res["errors"]
     assert panel.values() == {"k": 1.0, "c": 0.5}
+    full = panel.time_moves([("k", 1.01), ("k", 1.02)], full_draw=True)   # each move draws everything
+    assert full["full_draws"] == 2 and full["blits"] == 0
 
 
 def test_time_moves_rejects_bad_moves(panel):
