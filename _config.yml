@@ -39,15 +39,20 @@ sphinx:
     - sphinx-mathjax-offline
   local_extensions:
     offline_pages: book/_ext  # de-duplicated scripts, no CDN stylesheet from to_jshtml
+    static_panels: book/_ext  # the gain-slider panels' precomputed frames (armlib.frames)
   config:
     html_context:
       default_mode: light  # without it sphinx-book-theme logs "invalid theme mode"
     html_static_path: [book/_static]
     # Self-contained pages: myst-nb would add require.js and the ipywidgets
     # embed manager from a CDN to every page whose notebook carries widget
-    # state. The static pages show the default figures as ordinary outputs; the
-    # sliders are live only in a kernel (make lab), so no widget JS is loaded.
+    # state. No widget JS is loaded: a gain-slider panel's output carries,
+    # beside the live widget view (JupyterLab shows that), an HTML panel of
+    # precomputed frames (armlib.frames, made during this build only), and the
+    # widget view is taken out of the HTML ranking so that the page shows it.
     nb_ipywidgets_js: {}
+    nb_mime_priority_overrides:
+      - ["html", "application/vnd.jupyter.widget-view+json", null]
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     bibtex_reference_style: author_year

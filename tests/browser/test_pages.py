@@ -2,8 +2,9 @@
 
 For each page in _toc.yml: no console errors, no request to any host but the
 test's own server, every math element rendered by the bundled MathJax and no
-raw TeX left in the visible text, every image loaded. Problem 1 also carries
-its animation, which must play. A full-page screenshot of each page goes to
+raw TeX left in the visible text, every image loaded; a chapter's slider
+panel is the precomputed one, with its note. Problem 1 also carries its
+animation, which must play. A full-page screenshot of each page goes to
 _build/screenshots/.
 """
 
@@ -60,10 +61,8 @@ CHAPTER_JS = """async () => {
   let dlStatus = null;
   if (dl.length) dlStatus = (await fetch(dl[0])).status;
   const panel = document.querySelector('.cell.tag_slider-panel');
-  let note = null;
-  for (let e = panel && panel.previousElementSibling; e && note === null; e = e.previousElementSibling)
-    if (e.textContent.trim()) note = e.textContent.trim();
-  return {launch, dl, dlStatus, panel: !!panel, note};
+  const note = panel && panel.querySelector('.armlib-frames .armlib-frames-note');
+  return {launch, dl, dlStatus, panel: !!panel, note: note && note.textContent.trim()};
 }"""
 
 
@@ -128,9 +127,10 @@ def test_page_is_self_contained_and_rendered(load, site, screenshots_dir, docnam
             problems.append(f"no working .ipynb download ({ch['dl'][:1]}: {ch['dlStatus']})")
         if not ch["panel"]:
             problems.append("no cell tagged slider-panel")
-        elif not (ch["note"] and "kernel" in ch["note"].lower()):
-            problems.append(f"the slider panel is not preceded by a note that it needs a live kernel "
-                            f"(text before it: {(ch['note'] or '')[:80]!r})")
+        elif not (ch["note"] and ch["note"].lower().startswith("precomputed frames")):
+            problems.append(f"the slider panel is not the precomputed one with its note "
+                            f"(note: {(ch['note'] or '')[:80]!r}; tests/browser/test_static_sliders.py "
+                            "checks the panel itself)")
     assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
 

@@ -9,6 +9,11 @@ Then, one chapter at a time on an otherwise idle kernel set: find the cell
 tagged "slider-panel", focus the handle of its first slider, press ArrowRight,
 and require that the panel's PNG (its bytes, hashed in the page) changes
 within 2 s.
+
+The kernels run with ARMLIB_FRAMES=1, as in the book build, so the panel's
+output carries both renderings (the widget view and the precomputed HTML
+panel of ``armlib.frames``); JupyterLab must show the live widget only, with
+its PNG drawn at twice its CSS size.
 """
 
 from __future__ import annotations
@@ -59,7 +64,8 @@ def lab(chromium, tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}  # the kernel's inline backend
     env.update(PYTHONPATH=str(ROOT), JUPYTER_PATH=str(ROOT / ".venv" / "share" / "jupyter"),
                JUPYTER_CONFIG_DIR=str(tmp / "config"), JUPYTER_RUNTIME_DIR=str(tmp / "runtime"),
-               IPYTHONDIR=str(tmp / "ipython"), PYDEVD_DISABLE_FILE_VALIDATION="1")
+               IPYTHONDIR=str(tmp / "ipython"), PYDEVD_DISABLE_FILE_VALIDATION="1",
+               ARMLIB_FRAMES="1")  # the output carries the precomputed panel too, as in the book
     cmd = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}",
            f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work}",
            "--LabApp.expose_app_in_browser=True", f"--LabApp.user_settings_dir={settings}",
@@ -135,6 +141,14 @@ MARK_PANEL_JS = """async (path) => {
   return i;
 }"""
 
+OUTPUTS_JS = """(path) => {
+  // the MIME types of the slider-panel cell's outputs, and whether its HTML is the precomputed panel
+  const nb = window.__armlib[path].nb;
+  const cell = nb.content.widgets.find(c => (c.model.getMetadata('tags') || []).includes('slider-panel'));
+  return cell.model.outputs.toJSON().map(o => ({types: Object.keys(o.data || {}),
+      frames: String((o.data || {})['text/html'] || '').includes('armlib-frames')}));
+}"""
+
 IMAGE_HASH_JS = """async (img) => {
   if (!img.src) return null;
   const buf = await (await fetch(img.src)).arrayBuffer();
@@ -198,6 +212,13 @@ def test_slider_redraws_the_panel(ran, notebook):
             raise AssertionError(f"{rel}: the slider panel (cell {index}) did not render its widgets "
                                  f"(page errors: {page_errors})") from exc
         page.wait_for_function("i => i.complete && i.naturalWidth > 0", arg=img.element_handle(), timeout=10000)
+        # one output, two renderings: the bundle holds the precomputed panel, JupyterLab shows the widget
+        outputs = page.evaluate(OUTPUTS_JS, rel)
+        assert any("application/vnd.jupyter.widget-view+json" in o["types"] and o["frames"] for o in outputs), \
+            f"{rel}: the panel's output does not carry both renderings: {outputs}"
+        assert cell.locator(".armlib-frames").count() == 0, f"{rel}: JupyterLab shows the precomputed panel"
+        natural, shown = page.evaluate("i => [i.naturalWidth, i.getBoundingClientRect().width]", img.element_handle())
+        assert natural >= 2 * shown - 1, f"{rel}: the live PNG is {natural} px wide for {shown:.0f} CSS px"
         before = page.evaluate(IMAGE_HASH_JS, img.element_handle())
         readout = cell.locator(".widget-readout").first
         value_before = readout.inner_text() if readout.count() else None

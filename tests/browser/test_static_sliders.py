@@ -1,0 +1,274 @@
+"""The gain sliders of the built book, without a kernel: the precomputed panels.
+
+For every chapter page (``CHAPTERS=p2`` keeps some), in headless Chromium at
+1280 x 900, as a reader without network sees it:
+
+* the cell tagged "slider-panel" shows one precomputed panel (and no widget
+  view), whose one-line note says that the frames are precomputed;
+* it has one ``<input type="range">`` per live slider of the executed
+  notebook (its widget state is the reference: description, default, range),
+  each with at least 9 positions from the live minimum to the live maximum,
+  the default among them, and a readout;
+* on load, every control is at its default and the picture is the default
+  frame, drawn at 2x (image pixels per CSS pixel) or more;
+* for every slider, one arrow keypress (ArrowRight, or ArrowLeft at the top of
+  its range) changes the displayed picture within 50 ms of the keydown, and
+  the opposite key brings back the default picture;
+* moving a second slider sends the first back to its default, visibly (its
+  control and the status line), when no frame holds both;
+* no console error, and nothing is requested from outside the site;
+* the page, its images and its frames weigh at most 4 MB (the theme's shared
+  assets, loaded once for the whole book, are printed apart).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+from urllib.parse import unquote, urlsplit
+
+import pytest
+
+from booksite import ROOT, chapter_notebooks, site_dir
+
+CHAPTERS = chapter_notebooks()
+MIN_POSITIONS = 9
+CHANGE_WITHIN_MS = 50.0
+PAGE_LIMIT_BYTES = 4_000_000
+WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+
+def live_sliders(notebook: pathlib.Path) -> list[dict]:
+    """The sliders of the executed chapter's panel, from its saved widget state.
+
+    The build keeps the executed notebook in ``_build/.../jupyter_execute``;
+    the panel's output names its VBox, whose first child holds the sliders.
+    """
+    executed = site_dir().parent / "jupyter_execute" / notebook.relative_to(ROOT)
+    assert executed.exists(), f"no executed notebook at {executed}"
+    nb = json.loads(executed.read_text())
+    state = nb["metadata"]["widgets"][WIDGET_STATE]["state"]
+    cells = [c for c in nb["cells"] if "slider-panel" in c.get("metadata", {}).get("tags", [])]
+    assert len(cells) == 1, f"{notebook.name}: {len(cells)} cells tagged slider-panel"
+    views = [o["data"][WIDGET_VIEW] for o in cells[0]["outputs"] if WIDGET_VIEW in o.get("data", {})]
+    assert views, f"{notebook.name}: the slider-panel cell has no widget view"
+
+    def model(ref):
+        return state[ref.removeprefix("IPY_MODEL_")]
+
+    box = model(views[0]["model_id"])
+    row = model(box["state"]["children"][0])
+    out = []
+    for ref in row["state"]["children"]:
+        m = model(ref)
+        s = m["state"]
+        log = m["model_name"] == "FloatLogSliderModel"
+        base = s.get("base", 10.0) if log else None
+        out.append(dict(label=s["description"], value=s["value"],
+                        min=base ** s["min"] if log else s["min"],
+                        max=base ** s["max"] if log else s["max"]))
+    return out
+
+
+PANEL_JS = """() => {
+  const cell = document.querySelector('.cell.tag_slider-panel');
+  const panels = cell ? cell.querySelectorAll('.armlib-frames') : [];
+  if (panels.length !== 1) return {panels: panels.length};
+  const p = panels[0];
+  const data = JSON.parse(p.querySelector('script.armlib-frames-data').textContent);
+  const img = p.querySelector('img.armlib-frames-image');
+  const inputs = [...p.querySelectorAll('input')];
+  return {
+    panels: 1, ready: p.dataset.armlibReady === '1',
+    widgetScripts: cell.querySelectorAll('script[type="application/vnd.jupyter.widget-view+json"]').length,
+    note: p.querySelector('.armlib-frames-note').textContent.trim(),
+    inputs: inputs.map(i => ({type: i.type, min: +i.min, max: +i.max, step: i.step, value: +i.value,
+                              disabled: i.disabled, readout: i.parentElement.querySelector('output').textContent,
+                              label: i.parentElement.querySelector('span').textContent})),
+    data, src: img.src, complete: img.complete, naturalWidth: img.naturalWidth,
+    cssWidth: img.getBoundingClientRect().width, widthAttr: +img.getAttribute('width'),
+    status: p.querySelector('.armlib-frames-status').textContent,
+  };
+}"""
+
+# register, before a keypress, what happens to the picture: the time from the keydown on
+# control j to the image showing a new, loaded source (measured in the page)
+ARM_JS = """(j) => {
+  const p = document.querySelector('.cell.tag_slider-panel .armlib-frames');
+  const img = p.querySelector('img.armlib-frames-image');
+  const input = p.querySelectorAll('input')[j];
+  const before = img.src;
+  window.__armlibMove = null;
+  let t0 = null;
+  input.addEventListener('keydown', () => { t0 = performance.now(); }, {once: true, capture: true});
+  const done = () => { window.__armlibMove = {ms: performance.now() - t0, src: img.src, before,
+                                              value: +input.value}; };
+  const obs = new MutationObserver(() => {
+    if (t0 === null || img.src === before) return;
+    obs.disconnect();
+    if (img.complete && img.naturalWidth > 0) done(); else img.addEventListener('load', done, {once: true});
+  });
+  obs.observe(img, {attributes: true, attributeFilter: ['src']});
+  window.__armlibObserver = obs;
+  input.focus();
+  return document.activeElement === input;
+}"""
+
+STATE_JS = """() => {
+  const p = document.querySelector('.cell.tag_slider-panel .armlib-frames');
+  return {values: [...p.querySelectorAll('input')].map(i => +i.value),
+          readouts: [...p.querySelectorAll('output')].map(o => o.textContent),
+          src: p.querySelector('img.armlib-frames-image').src,
+          status: p.querySelector('.armlib-frames-status').textContent};
+}"""
+
+
+def _frame_src(site_page: str, data: dict, combo) -> str:
+    key = ",".join(map(str, combo))
+    frame = data["frames"].get(key)
+    assert frame and "image" in frame, f"no frame for {key}: {frame}"
+    rel = data["images"][frame["image"]]
+    return rel
+
+
+def _abs(page_url: str, rel: str) -> str:
+    from urllib.parse import urljoin
+    return urljoin(page_url, rel)
+
+
+def _close(text: str, x: float) -> bool:
+    return math.isclose(float(text), x, rel_tol=5e-3, abs_tol=1e-12)
+
+
+def _disk(root: pathlib.Path, url: str) -> pathlib.Path:
+    return root / unquote(urlsplit(url).path).lstrip("/")
+
+
+@pytest.mark.skipif(not CHAPTERS, reason="no chapter notebooks in _toc.yml")
+@pytest.mark.parametrize("notebook", CHAPTERS, ids=lambda p: p.stem)
+def test_static_panel(browser, site, notebook):
+    live = live_sliders(notebook)
+    docname = notebook.relative_to(ROOT).with_suffix("").as_posix()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
+    page = ctx.new_page()
+    console, requests = [], []
+    page.on("console", lambda m: console.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: console.append(f"uncaught: {e}"))
+    page.on("request", lambda r: requests.append(r.url))
+    url = f"{site}/{docname}.html"
+    try:
+        page.goto(url, wait_until="load")
+        info = page.evaluate(PANEL_JS)
+        assert info["panels"] == 1, f"{docname}: {info['panels']} precomputed panels in the slider-panel cell"
+        assert info["widgetScripts"] == 0, f"{docname}: the widget view is rendered too"
+        page.locator(".cell.tag_slider-panel .armlib-frames").scroll_into_view_if_needed()
+        page.wait_for_load_state("networkidle")
+        # a reader's keypress meets an idle page: MathJax has typeset, the frames have arrived
+        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; "
+                      "await new Promise(r => requestIdleCallback(r, {timeout: 2000})); }")
+        info = page.evaluate(PANEL_JS)
+        data, inputs = info["data"], info["inputs"]
+        problems = []
+        if not info["ready"]:
+            problems.append("armlib_frames.js did not set up the panel")
+        note = info["note"]
+        if "precomputed" not in note.lower() or "\n" in note or len(note) > 300:
+            problems.append(f"the note is not one line saying the frames are precomputed: {note!r}")
+
+        # one range control per live slider, over the live range, default included
+        if len(inputs) != len(live):
+            problems.append(f"{len(inputs)} range controls for {len(live)} live sliders")
+        for inp, s, sl in zip(inputs, live, data["sliders"]):
+            texts, n = sl["texts"], inp["max"] - inp["min"] + 1
+            name = s["label"]
+            if inp["type"] != "range" or inp["disabled"] or inp["step"] != "1":
+                problems.append(f"{name}: control {inp}")
+            if inp["label"] != name:
+                problems.append(f"{name}: labelled {inp['label']!r}")
+            if n < MIN_POSITIONS or len(texts) != n:
+                problems.append(f"{name}: {n} positions ({len(texts)} readouts), want >= {MIN_POSITIONS}")
+            if not (_close(texts[0], s["min"]) and _close(texts[-1], s["max"])):
+                problems.append(f"{name}: positions {texts[0]} .. {texts[-1]}, live range {s['min']} .. {s['max']}")
+            if inp["value"] != sl["default"] or not _close(inp["readout"], s["value"]):
+                problems.append(f"{name}: starts at position {inp['value']} ({inp['readout']}), "
+                                f"live default {s['value']}")
+        # the default picture, at 2x or more
+        defaults = [sl["default"] for sl in data["sliders"]]
+        default_src = _abs(url, _frame_src(url, data, defaults))
+        if info["src"] != default_src:
+            problems.append(f"the picture on load is {info['src']}, not the default frame {default_src}")
+        if not info["complete"] or info["naturalWidth"] < 2 * info["widthAttr"]:
+            problems.append(f"default picture {info['naturalWidth']} px wide for {info['widthAttr']} CSS px")
+        assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
+
+        # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
+        timings = []
+        for j, sl in enumerate(data["sliders"]):
+            up = sl["default"] < len(sl["texts"]) - 1
+            key, back = ("ArrowRight", "ArrowLeft") if up else ("ArrowLeft", "ArrowRight")
+            assert page.evaluate(ARM_JS, j), f"{docname}: control {j} cannot take the focus"
+            page.keyboard.press(key)
+            try:
+                page.wait_for_function("() => window.__armlibMove", timeout=2000)
+            except Exception as exc:
+                st = page.evaluate(STATE_JS)
+                raise AssertionError(f"{docname}: {key} on {sl['label']} did not change the picture "
+                                     f"(state {st})") from exc
+            move = page.evaluate("() => window.__armlibMove")
+            want = sl["default"] + (1 if up else -1)
+            assert move["value"] == want, f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
+            combo = defaults[:j] + [want] + defaults[j + 1:]
+            assert move["src"] == _abs(url, _frame_src(url, data, combo)), f"{docname}: wrong frame for {combo}"
+            assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
+                                                    f"after {move['ms']:.1f} ms")
+            timings.append(move["ms"])
+            page.keyboard.press(back)
+            st = page.evaluate(STATE_JS)
+            assert st["values"] == defaults and st["src"] == default_src, \
+                f"{docname}: {back} did not bring back the default picture ({st})"
+
+        # a second slider moved: the first goes back to its default, visibly
+        if len(data["sliders"]) >= 2:
+            first = 0 if defaults[0] < len(data["sliders"][0]["texts"]) - 1 else None
+            if first is not None:
+                page.locator(".cell.tag_slider-panel .armlib-frames input").nth(0).focus()
+                page.keyboard.press("ArrowRight")
+                page.locator(".cell.tag_slider-panel .armlib-frames input").nth(1).focus()
+                key = "ArrowRight" if defaults[1] < len(data["sliders"][1]["texts"]) - 1 else "ArrowLeft"
+                page.keyboard.press(key)
+                st = page.evaluate(STATE_JS)
+                both = ",".join(map(str, [defaults[0] + 1, st["values"][1]] + defaults[2:]))
+                if both not in data["frames"]:
+                    assert st["values"][0] == defaults[0], f"{docname}: the first slider did not go back ({st})"
+                    assert data["sliders"][0]["label"] in st["status"] and "went back" in st["status"], \
+                        f"{docname}: the status line does not say that {data['sliders'][0]['label']} went back: " \
+                        f"{st['status']!r}"
+
+        offsite = sorted({u for u in requests if urlsplit(u).scheme not in ("data", "blob", "about")
+                          and urlsplit(u).hostname != "127.0.0.1"})
+        assert not offsite, f"{docname}: requests off the site: {offsite}"
+        assert not console, f"{docname}: console errors: {console}"
+        frame_requests = [u for u in requests if "/armlib-frames/" in u]
+        assert frame_requests, f"{docname}: no frame was fetched"
+
+        # weight: the page, its images and every frame, from the files the site serves
+        root = site_dir()
+        images = page.evaluate("() => [...document.images].map(i => i.src)")
+        files = {_disk(root, url)} | {_disk(root, u) for u in images if urlsplit(u).scheme == "http"}
+        frame_files = {_disk(root, _abs(url, src)) for src in data["images"]}
+        files |= frame_files
+        missing = [str(f) for f in files if not f.exists()]
+        assert not missing, f"{docname}: files not found: {missing}"
+        weight = sum(f.stat().st_size for f in files)
+        frames_weight = sum(f.stat().st_size for f in frame_files)
+        shared = sum(_disk(root, u).stat().st_size for u in set(requests)
+                     if urlsplit(u).hostname == "127.0.0.1" and "/_static/" in u and _disk(root, u).exists())
+        print(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
+              f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
+              f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
+              f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
+        assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
+    finally:
+        ctx.close()
