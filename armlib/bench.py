@@ -8,17 +8,22 @@ RK45 at rtol 1e-6, with the sign of q~ correct. Both run in this process,
 alternately, several times; medians are reported. ``max_abs_diff_rad`` is
 armlib's q(t) against a tight solution (DOP853, rtol 1e-11) of the same loop.
 
-Cases "slider-pN": each chapter's gain-slider panel (the cell tagged
-"slider-panel", whose last expression is the ``GainPanel`` named ``panel``).
-The chapter is executed with nbclient up to that cell, in a kernel with no
-browser attached; then, in that kernel, the panel's first slider is moved 10
-times the way ArrowRight moves it (one step each), and the time from setting
-the value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
+Cases "slider-pN" and "slider-pN-full": each chapter's gain-slider panel
+(the cell tagged "slider-panel", whose last expression is the ``GainPanel``
+named ``panel``). The chapter is executed with nbclient up to that cell, in a
+kernel with no browser attached (and without ``ARMLIB_FRAMES``: the live
+panel only); then, in that kernel, the panel's first slider is moved 10 times
+the way ArrowRight moves it (one step each), and the time from setting the
+value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
+"slider-pN" makes these moves as a reader does: most are blitted, and
+``full_draws`` counts those that had to draw the figure's axes again (an axis
+changed its limits). "slider-pN-full" makes the same moves with the panel's
+kept pictures forgotten before each (``full_draw=True``), so that every move
+draws the whole figure: what a move that rescales an axis costs at most.
 ``median_ms`` is the median; ``redraw_ms`` (simulation and artist updates)
-and ``png_ms`` (figure to PNG) split it, ``cpu_ms`` is the kernel's CPU time
-per move (what the wall time would be on an otherwise idle machine), and
-``full_draws`` counts the moves that drew the whole figure instead of
-blitting (an axis changed its limits). Target: ``median_ms`` <= 100.
+and ``png_ms`` (figure to PNG, at the panel's pixel density) split it,
+``cpu_ms`` is the kernel's CPU time per move (what the wall time would be on
+an otherwise idle machine). Target: ``median_ms`` <= 100 in both cases.
 
 Prints one JSON line per case.
 """
@@ -146,22 +151,28 @@ _SLIDER_PROBE = """
 def _armlib_slider_probe(panel, moves):
     import json
     name = next(iter(panel.sliders))
-    res = panel.time_moves(panel.arrow_moves(name, moves))
     keep = ("median_ms", "redraw_ms", "png_ms", "cpu_ms", "max_ms", "full_draws", "moves")
-    print(json.dumps({"slider": name, **{key: res[key] for key in keep}, "errors": len(res["errors"])}))
+    for suffix, full in (("", False), ("-full", True)):
+        res = panel.time_moves(panel.arrow_moves(name, moves), full_draw=full)
+        print(json.dumps({"suffix": suffix, "slider": name, "density": panel.density,
+                          **{key: res[key] for key in keep}, "errors": len(res["errors"])}))
 _armlib_slider_probe(panel, %d)
 """
 
 
-def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> dict:
+def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> list[dict]:
+    """The chapter's two cases, "slider-pN" (as a reader moves) and "slider-pN-full" (whole-figure draws)."""
     import nbformat
     from nbclient import NotebookClient
+
+    from .frames import ENV
 
     case = {"case": "slider-" + path.name.split("_", 1)[0]}
     nb = nbformat.read(path, as_version=4)
     idx = [i for i, c in enumerate(nb.cells) if "slider-panel" in c.get("metadata", {}).get("tags", [])]
     if not idx:
-        return {**case, "median_ms": None, "error": "no cell tagged slider-panel"}
+        return [{**case, "median_ms": None, "error": "no cell tagged slider-panel"}]
+    os.environ.pop(ENV, None)   # the live panel only: no precomputed frames in the bench's kernel
     client = NotebookClient(nb, kernel_name="python3", timeout=600,
                             resources={"metadata": {"path": str(path.parent)}})
     root = str(path.resolve().parents[1])  # the kernel imports this armlib, as `make` arranges
@@ -177,22 +188,27 @@ def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> dict:
         client.execute_cell(probe, len(nb.cells) - 1)
     run_s = time.perf_counter() - t0
     text = "".join(o.get("text", "") for o in probe.outputs if o.get("name") == "stdout")
-    res = json.loads(text.strip().splitlines()[-1])
-    res = {k: round(v, 1) if isinstance(v, float) else v for k, v in res.items()}
-    return {**case, **res, "meets_target": res["median_ms"] <= SLIDER_TARGET_MS,
-            "notebook_run_s": round(run_s, 1)}
+    out = []
+    for line in text.strip().splitlines()[-2:]:
+        res = json.loads(line)
+        res = {k: round(v, 1) if isinstance(v, float) else v for k, v in res.items()}
+        out.append({"case": case["case"] + res.pop("suffix"), **res,
+                    "meets_target": res["median_ms"] <= SLIDER_TARGET_MS, "notebook_run_s": round(run_s, 1)})
+    return out
 
 
 def slider_cases() -> list[dict]:
     out = []
     for path in sorted(NOTEBOOKS.glob("p[0-9]*_*.ipynb")):
         try:
-            out.append(slider_case(path))
+            rows = slider_case(path)
         except Exception as exc:  # a chapter that does not run is reported, not fatal to the bench
             last = re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).strip().splitlines()[-1:] or [""]
-            out.append({"case": "slider-" + path.name.split("_", 1)[0], "median_ms": None,
-                        "error": f"{type(exc).__name__}: {last[0][:200]}"})
-        print(json.dumps(out[-1]), flush=True)
+            rows = [{"case": "slider-" + path.name.split("_", 1)[0], "median_ms": None,
+                     "error": f"{type(exc).__name__}: {last[0][:200]}"}]
+        for row in rows:
+            print(json.dumps(row), flush=True)
+        out += rows
     return out
 
 
