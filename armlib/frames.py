@@ -255,7 +255,8 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
     for a in axes:
         values = ", ".join(a.texts)
         controls.append(
-            f'<label class="armlib-frames-control" style="display:inline-flex;align-items:center;gap:0.4em">'
+            f'<label class="armlib-frames-control" style="display:grid;grid-template-columns:minmax(4em,auto) '
+            f'1fr 3.5em;align-items:center;gap:0.4em">'
             f'<span>{esc(a.label)}</span>'
             f'<input class="armlib-frames-range" type="range" min="0" max="{len(a.values) - 1}" step="1" '
             f'value="{a.default}" data-name="{esc(a.name)}" aria-valuetext="{esc(a.texts[a.default])}" '
@@ -267,7 +268,8 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
     return (f'<div class="armlib-frames" style="margin:0.5em 0">'
             f'<p class="armlib-frames-note" style="margin:0 0 0.4em;font-size:0.9em">'
             f'{esc(_note(axes, grids))}</p>'
-            f'<div class="armlib-frames-controls" style="display:flex;flex-wrap:wrap;gap:0.2em 1.5em">'
+            f'<div class="armlib-frames-controls" style="display:grid;'
+            f'grid-template-columns:repeat(auto-fill,minmax(17em,1fr));gap:0.2em 1.5em">'
             + "".join(controls) + '</div>'
             f'<p class="armlib-frames-status" aria-live="polite" style="margin:0.3em 0;font-size:0.9em">'
             f'Shown: {esc(shown)}.</p>'

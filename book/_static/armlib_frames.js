@@ -73,7 +73,7 @@
       }
       img.src = data.images[frame.image];
       img.alt = `${data.title || "The panel's figure"} at ${describe(pick)}`;
-      const snapped = pick.map((k, i) => i).filter((i) => pick[i] !== want[i]);
+      const snapped = pick.map((_, i) => i).filter((i) => pick[i] !== want[i]);
       setControls(pick);
       snapped.forEach(flash);
       shown = pick;
