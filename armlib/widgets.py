@@ -363,14 +363,14 @@ class GainPanel:
         ``redraw_ms``, ``png_ms``), ``blit_ms`` and ``full_ms`` (medians over
         the blitted and the fully drawn moves, NaN when there were none),
         their counts, ``max_ms``, the per-move records and the error messages
-        of moves that failed. With ``restore``, the sliders are then set back
-        to where they were.
+        of moves that failed. With ``restore``, the panel is then put back as
+        it was: sliders, axes limits and picture.
 
         Raises ValueError for an unknown slider name or a move that does not
         change its slider's value (the widget fires no update, so there is
         nothing to time).
         """
-        start, records = self.values(), []
+        start, records = self._snapshot(), []
         try:
             for k, (name, value) in enumerate(moves):
                 if name not in self.sliders:
@@ -388,8 +388,7 @@ class GainPanel:
                                     full_draw=self.last_full_draw, error=self.status.value))
         finally:
             if restore:
-                for name, value in start.items():
-                    self.sliders[name].value = value
+                self._restore(start)
         if not records:
             raise ValueError("time_moves needs at least one move")
 
@@ -502,6 +501,41 @@ class GainPanel:
         return kept
 
     # ------------------------------------------------------------ static book
+    def _snapshot(self):
+        """The values on show and every axes' limits (and autoscale flags): what ``_restore`` needs."""
+        return self.values(), {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_autoscalex_on(), ax.get_autoscaley_on())
+                               for ax in self.fig.axes}
+
+    def _back_to(self, snapshot):
+        """``redraw`` at the snapshot's values, then its axes limits (which ``steady_ylim`` may have kept)."""
+        values, limits = snapshot
+        self.redraw_fn(**values)
+        for ax, (xlim, ylim, autox, autoy) in limits.items():
+            ax.set_xlim(xlim, auto=None)
+            ax.set_ylim(ylim, auto=None)
+            ax.set_autoscalex_on(autox)
+            ax.set_autoscaley_on(autoy)
+
+    def _restore(self, snapshot):
+        """Put sliders, figure and picture back as they were at the snapshot."""
+        values = snapshot[0]
+        self._holding = True
+        try:
+            for name, v in values.items():
+                self.sliders[name].value = v
+        finally:
+            self._holding = False
+        try:
+            self._back_to(snapshot)
+            png = self.png()
+        except Exception as exc:
+            self._failed(values, exc, "going back")
+            return
+        self.image.value = png
+        self.image.layout.visibility = "visible"
+        self._shown = values
+        self.status.value = ""
+
     def frame(self, values: dict) -> np.ndarray:
         """The picture this panel shows when moved from its defaults straight to ``values``.
 
@@ -510,22 +544,13 @@ class GainPanel:
         (``redraw`` at the defaults, then the axes limits as they were), so
         that a frame does not depend on the frames drawn before it.
         """
-        self._back_to_defaults()
+        if self._defaults is None:
+            raise ValueError("GainPanel.frame is for use inside static_html")
+        self._back_to(self._defaults)
         self.redraw_fn(**values)
         return self.render()
 
     _defaults = None
-
-    def _back_to_defaults(self):
-        if self._defaults is None:
-            raise ValueError("GainPanel.frame is for use inside static_html")
-        defaults, limits = self._defaults
-        self.redraw_fn(**defaults)
-        for ax, (xlim, ylim, autox, autoy) in limits.items():
-            ax.set_xlim(xlim, auto=None)
-            ax.set_ylim(ylim, auto=None)
-            ax.set_autoscalex_on(autox)
-            ax.set_autoscaley_on(autoy)
 
     def axes_for_frames(self) -> list:
         """The sliders as ``armlib.frames.Axis``: positions over each live range, with the defaults."""
@@ -564,15 +589,13 @@ class GainPanel:
         if self._shown != start:
             raise ValueError(f"GainPanel: no figure on show at {_describe(start, self.sliders)} "
                              f"({self.status.value}), so there are no defaults to make frames from")
-        self._defaults = (start, {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_autoscalex_on(),
-                                       ax.get_autoscaley_on()) for ax in self.fig.axes})
+        self._defaults = self._snapshot()
         try:
             return _frames.static_panel(axes, self.frame, grids=[tuple(self.grid)] if self.grid else [],
                                         css_size=self.css_size, title="The panel's figure")
         finally:
-            self._back_to_defaults()
-            self._defaults = None
-            self.image.value = self.png()
+            snapshot, self._defaults = self._defaults, None
+            self._restore(snapshot)
 
     def _repr_mimebundle_(self, include=None, exclude=None, **kwargs):
         bundle = self.widget._repr_mimebundle_(include=include, exclude=exclude, **kwargs)

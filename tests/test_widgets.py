@@ -228,7 +228,10 @@ def test_failing_defaults_show_no_figure():
 
 
 def test_time_moves_counts_and_restores(panel):
+    before, ylim = pixels(panel.image.value), panel.fig.axes[1].get_ylim()
     res = panel.time_moves([("k", 1.01), ("k", 1.02), ("k", 2.9)])
+    # back as it was: values, the axis that the last move rescaled, and the picture
+    assert panel.fig.axes[1].get_ylim() == ylim and np.array_equal(pixels(panel.image.value), before)
     assert res["moves"] == 3 and res["blits"] == 2 and res["full_draws"] == 1
     assert [r["full_draw"] for r in res["records"]] == [False, False, True]
     assert res["median_ms"] > 0 and res["blit_ms"] > 0 and res["full_ms"] > 0 and not res["errors"]

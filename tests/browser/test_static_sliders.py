@@ -10,7 +10,8 @@ For every chapter page (``CHAPTERS=p2`` keeps some), in headless Chromium at
   each with at least 9 positions from the live minimum to the live maximum,
   the default among them, and a readout;
 * on load, every control is at its default and the picture is the default
-  frame, drawn at 2x (image pixels per CSS pixel) or more;
+  frame, drawn at 2x (image pixels per CSS pixel) or more, with exactly the
+  pixels of the live panel's PNG saved in the executed notebook;
 * for every slider, one arrow keypress (ArrowRight, or ArrowLeft at the top of
   its range) changes the displayed picture within 50 ms of the keydown, and
   the opposite key brings back the default picture;
@@ -23,6 +24,7 @@ For every chapter page (``CHAPTERS=p2`` keeps some), in headless Chromium at
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import pathlib
@@ -40,11 +42,11 @@ WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
-def live_sliders(notebook: pathlib.Path) -> list[dict]:
-    """The sliders of the executed chapter's panel, from its saved widget state.
+def live_panel(notebook: pathlib.Path) -> tuple[list[dict], bytes]:
+    """The sliders of the executed chapter's panel and its image's PNG, from the saved widget state.
 
     The build keeps the executed notebook in ``_build/.../jupyter_execute``;
-    the panel's output names its VBox, whose first child holds the sliders.
+    the panel's output names its VBox: sliders in its first child, the image last.
     """
     executed = site_dir().parent / "jupyter_execute" / notebook.relative_to(ROOT)
     assert executed.exists(), f"no executed notebook at {executed}"
@@ -60,6 +62,9 @@ def live_sliders(notebook: pathlib.Path) -> list[dict]:
 
     box = model(views[0]["model_id"])
     row = model(box["state"]["children"][0])
+    image = model(box["state"]["children"][-1])
+    assert image["model_name"] == "ImageModel", f"{notebook.name}: the panel's last child is {image['model_name']}"
+    png = base64.b64decode(next(b["data"] for b in image["buffers"] if b["path"] == ["value"]))
     out = []
     for ref in row["state"]["children"]:
         m = model(ref)
@@ -69,7 +74,17 @@ def live_sliders(notebook: pathlib.Path) -> list[dict]:
         out.append(dict(label=s["description"], value=s["value"],
                         min=base ** s["min"] if log else s["min"],
                         max=base ** s["max"] if log else s["max"]))
-    return out
+    return out, png
+
+
+def _pixels(data: bytes):
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    with Image.open(io.BytesIO(data)) as im:
+        return np.asarray(im.convert("RGB"))
 
 
 PANEL_JS = """() => {
@@ -125,7 +140,7 @@ STATE_JS = """() => {
 }"""
 
 
-def _frame_src(site_page: str, data: dict, combo) -> str:
+def _frame_src(data: dict, combo) -> str:
     key = ",".join(map(str, combo))
     frame = data["frames"].get(key)
     assert frame and "image" in frame, f"no frame for {key}: {frame}"
@@ -136,6 +151,10 @@ def _frame_src(site_page: str, data: dict, combo) -> str:
 def _abs(page_url: str, rel: str) -> str:
     from urllib.parse import urljoin
     return urljoin(page_url, rel)
+
+
+def np_equal(a, b) -> bool:
+    return a.shape == b.shape and bool((a == b).all())
 
 
 def _close(text: str, x: float) -> bool:
@@ -149,7 +168,7 @@ def _disk(root: pathlib.Path, url: str) -> pathlib.Path:
 @pytest.mark.skipif(not CHAPTERS, reason="no chapter notebooks in _toc.yml")
 @pytest.mark.parametrize("notebook", CHAPTERS, ids=lambda p: p.stem)
 def test_static_panel(browser, site, notebook):
-    live = live_sliders(notebook)
+    live, live_png = live_panel(notebook)
     docname = notebook.relative_to(ROOT).with_suffix("").as_posix()
     ctx = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
     page = ctx.new_page()
@@ -196,11 +215,15 @@ def test_static_panel(browser, site, notebook):
                                 f"live default {s['value']}")
         # the default picture, at 2x or more
         defaults = [sl["default"] for sl in data["sliders"]]
-        default_src = _abs(url, _frame_src(url, data, defaults))
+        default_src = _abs(url, _frame_src(data, defaults))
         if info["src"] != default_src:
             problems.append(f"the picture on load is {info['src']}, not the default frame {default_src}")
         if not info["complete"] or info["naturalWidth"] < 2 * info["widthAttr"]:
             problems.append(f"default picture {info['naturalWidth']} px wide for {info['widthAttr']} CSS px")
+        # ... and it has the pixels of the live panel's PNG at the end of the build's run
+        default_file = _disk(site_dir(), default_src)
+        if not np_equal(_pixels(default_file.read_bytes()), _pixels(live_png)):
+            problems.append("the default frame is not the live panel's PNG (the executed notebook's image)")
         assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
         # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
@@ -220,7 +243,7 @@ def test_static_panel(browser, site, notebook):
             want = sl["default"] + (1 if up else -1)
             assert move["value"] == want, f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
             combo = defaults[:j] + [want] + defaults[j + 1:]
-            assert move["src"] == _abs(url, _frame_src(url, data, combo)), f"{docname}: wrong frame for {combo}"
+            assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
             assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
                                                     f"after {move['ms']:.1f} ms")
             timings.append(move["ms"])
