@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ENV", "Axis", "wanted", "positions", "combinations", "encode", "decode", "static_panel"]
+__all__ = ["ENV", "Axis", "wanted", "positions", "spread", "combinations", "encode", "decode", "static_panel"]
 
 #: set to "1" (the book build's extension does) to make a displayed GainPanel carry its frames
 ENV = "ARMLIB_FRAMES"
@@ -129,6 +129,31 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     vals = {float(f"{10.0 ** e:.12g}") for e in snapped} if log else snapped
     vals = {v for v in vals if not math.isclose(v, default, rel_tol=1e-9, abs_tol=1e-12)}
     return sorted(vals | {default})
+
+
+def spread(n_values: int, default: int, n: int) -> tuple:
+    """``n`` of the indices ``0 .. n_values - 1``, evenly spread: both ends and ``default`` among them.
+
+    The evenly spaced indices, rounded; the one nearest the default becomes
+    the default; any gap left by rounding is filled at the middle of the
+    widest gap.
+
+    >>> spread(9, 2, 7)
+    (0, 2, 3, 4, 5, 7, 8)
+    """
+    if not 2 <= n <= n_values:
+        raise ValueError(f"spread: needs 2 <= n <= {n_values}, got n={n}")
+    if not 0 <= default < n_values:
+        raise ValueError(f"spread: default index {default} outside 0..{n_values - 1}")
+    picks = [round(x) for x in np.linspace(0, n_values - 1, n)]
+    if default not in picks:
+        inner = range(1, n - 1) if 0 < default < n_values - 1 else range(n)
+        picks[min(inner, key=lambda i: abs(picks[i] - default))] = default
+    chosen = sorted(set(picks))
+    while len(chosen) < n:
+        a, b = max(zip(chosen, chosen[1:]), key=lambda ab: ab[1] - ab[0])
+        chosen = sorted(chosen + [(a + b) // 2])
+    return tuple(chosen)
 
 
 def combinations(axes, grids=()) -> list:

@@ -199,7 +199,8 @@ class GainPanel:
     every update. For the static book (``armlib.frames``): ``frames``
     (None: when ``ARMLIB_FRAMES=1``, as in the book build; True/False
     force it), ``positions`` per slider (>= 9), and ``grid``, a pair of slider
-    names that also get every combination of ``grid_positions`` (>= 7) values.
+    names that also get every combination of ``grid_positions`` (>= 7) of
+    their values.
 
     Attributes: ``sliders`` (name -> widget), ``image`` (the PNG view),
     ``status`` (why the last move failed, if it did), ``widget`` (the whole
@@ -228,9 +229,10 @@ class GainPanel:
         _frames.wanted(frames)                                   # checks the flag
         if isinstance(positions, bool) or not isinstance(positions, int) or positions < _frames.MIN_POSITIONS:
             raise ValueError(f"GainPanel: positions must be an integer >= {_frames.MIN_POSITIONS}, got {positions!r}")
-        if isinstance(grid_positions, bool) or not isinstance(grid_positions, int) or grid_positions < _frames.MIN_GRID:
-            raise ValueError(f"GainPanel: grid_positions must be an integer >= {_frames.MIN_GRID}, "
-                             f"got {grid_positions!r}")
+        if (isinstance(grid_positions, bool) or not isinstance(grid_positions, int)
+                or not _frames.MIN_GRID <= grid_positions <= positions):
+            raise ValueError(f"GainPanel: grid_positions must be an integer from {_frames.MIN_GRID} to "
+                             f"positions ({positions}), got {grid_positions!r}")
         if grid is not None and (isinstance(grid, str) or len(tuple(grid)) != 2 or len(set(grid)) != 2
                                  or any(g not in sliders for g in grid)):
             raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, got {grid!r}")
@@ -567,16 +569,13 @@ class GainPanel:
             if len(pos) < _frames.MIN_POSITIONS:
                 raise ValueError(f"GainPanel frames: slider {name!r} has only {len(pos)} distinct positions "
                                  f"(its step {s.step} is too coarse for {self.positions})")
-            on_grid = []
-            if name in grid:
-                on_grid = _frames.positions(s.min, s.max, s.value, self.grid_positions, step=step, log=log)
-                pos = sorted(set(pos) | set(on_grid))
             if isinstance(s, widgets.IntSlider):
                 pos = sorted({int(round(v)) for v in pos})
-                on_grid = sorted({int(round(v)) for v in on_grid})
+            default = pos.index(s.value)
+            # a grid slider's grid values are some of its own values, so the controls stay evenly spaced
+            on_grid = _frames.spread(len(pos), default, self.grid_positions) if name in grid else ()
             out.append(_frames.Axis(name=name, label=s.description or name, values=tuple(pos),
-                                    texts=tuple(_readout(s, v) for v in pos), default=pos.index(s.value),
-                                    grid=tuple(pos.index(v) for v in on_grid)))
+                                    texts=tuple(_readout(s, v) for v in pos), default=default, grid=on_grid))
         return out
 
     def static_html(self) -> str:

@@ -196,7 +196,7 @@ def test_grid_of_two_sliders():
         data = panel_data(html)
         k, c = data["sliders"]
         assert data["grids"] == [["k", "c"]]
-        assert len(k["texts"]) >= 9 and len(c["texts"]) >= 9
+        assert len(k["texts"]) == 9 and len(c["texts"]) == 9         # the grid takes 7 of each slider's 9
         n_grid = sum(1 for key in data["frames"] if all(int(i) != s["default"] for i, s in zip(key.split(","), (k, c))))
         assert n_grid == 6 * 6                                     # 7 x 7 minus the default row and column
         assert "k and c also together (7 x 7)" in html
@@ -211,6 +211,8 @@ def test_panel_frame_arguments_are_checked():
             GainPanel(fig, redraw, positions=5, k=slider(1.0, 0.5, 3.0))
         with pytest.raises(ValueError, match="grid must be two different slider names"):
             GainPanel(fig, redraw, grid=("k", "K"), k=slider(1.0, 0.5, 3.0), c=slider(0.5, -2, 2))
+        with pytest.raises(ValueError, match=r"grid_positions must be an integer from 7 to positions \(9\)"):
+            GainPanel(fig, redraw, grid_positions=10, k=slider(1.0, 0.5, 3.0))
         with pytest.raises(ValueError, match="frames must be True, False or None"):
             GainPanel(fig, redraw, frames="yes", k=slider(1.0, 0.5, 3.0))
         coarse = GainPanel(fig, redraw, k=slider(1.0, 0.5, 3.0, 0.5))    # 6 steps: fewer than 9 values

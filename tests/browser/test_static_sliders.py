@@ -295,3 +295,79 @@ def test_static_panel(browser, site, notebook):
         assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
     finally:
         ctx.close()
+
+
+SYNTHETIC_STATE_JS = """() => {
+  const p = document.querySelector('.armlib-frames');
+  return {ready: p.dataset.armlibReady === '1', values: [...p.querySelectorAll('input')].map(i => +i.value),
+          src: p.querySelector('img').src, status: p.querySelector('.armlib-frames-status').textContent,
+          data: JSON.parse(p.querySelector('script.armlib-frames-data').textContent)};
+}"""
+
+
+def test_panel_logic_on_a_synthetic_panel(browser, tmp_path):
+    """The script's rules on a small panel with a grid and a failing position, outside the book.
+
+    Sliders a and b form a 7 x 7 grid, c does not; c's top value fails. A
+    grid move keeps its partner, any other move sends the others back to
+    their defaults, and a failing position reports its error and goes back.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from armlib.widgets import GainPanel, slider
+
+    fig, ax = plt.subplots(figsize=(2, 1))
+    line, = ax.plot([0, 1], [0, 1])
+    ax.set_ylim(-10, 10)
+
+    def redraw(a, b, c):
+        if c > 2.5:
+            raise ValueError("c too large here")
+        line.set_ydata([a - b, c])
+
+    panel = GainPanel(fig, redraw, grid=("a", "b"), a=slider(0.0, -4, 4, 0.5), b=slider(1.0, -4, 4, 0.5),
+                      c=slider(1.0, 0.0, 3.0, 0.25))
+    html = panel.static_html()
+    plt.close(fig)
+    js = (ROOT / "book" / "_static" / "armlib_frames.js").read_text()
+    page_file = tmp_path / "panel.html"
+    page_file.write_text(f"<!doctype html><meta charset='utf-8'><body>{html}<script>{js}</script></body>")
+    ctx = browser.new_context()
+    page = ctx.new_page()
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(page_file.as_uri())
+        st = page.evaluate(SYNTHETIC_STATE_JS)
+        assert st["ready"], "the script did not set up the panel"
+        defaults = [s["default"] for s in st["data"]["sliders"]]
+        inputs = page.locator("input")
+        # a grid move keeps its partner
+        inputs.nth(0).focus()
+        page.keyboard.press("ArrowRight")
+        inputs.nth(1).focus()
+        page.keyboard.press("ArrowLeft")
+        st = page.evaluate(SYNTHETIC_STATE_JS)
+        a_idx = st["data"]["sliders"][0]
+        assert st["values"][:2] != defaults[:2] and "went back" not in st["status"], st
+        want = ",".join(map(str, st["values"]))
+        assert want in st["data"]["frames"], f"no grid frame {want} shown"
+        # c moved: a and b go back to their defaults, and the line says so
+        inputs.nth(2).focus()
+        page.keyboard.press("ArrowLeft")
+        st = page.evaluate(SYNTHETIC_STATE_JS)
+        assert st["values"][:2] == defaults[:2] and st["values"][2] == defaults[2] - 1, st
+        assert "a, b went back to their defaults" in st["status"], st["status"]
+        # c at its top fails: the message, and the controls back at what is shown
+        shown_src = st["src"]
+        page.keyboard.press("End")
+        st = page.evaluate(SYNTHETIC_STATE_JS)
+        assert "ValueError: c too large here" in st["status"] and "back at" in st["status"], st["status"]
+        assert st["values"][2] == defaults[2] - 1 and st["src"] == shown_src, st
+        assert not errors, errors
+        assert a_idx["texts"][0] == "-4" and a_idx["texts"][-1] == "4"
+    finally:
+        ctx.close()
