@@ -10,12 +10,14 @@ the panel shows the default frame and disabled controls.
 
 Which combinations exist (``combinations``): every slider alone at each of
 its positions, the others at their defaults, and optionally the full grid of
-two interacting sliders. Positions (``positions``) span a slider's whole live
-range, are snapped to the live slider's step, and include its default.
+two interacting sliders (7 of each one's values, ``spread``). Positions
+(``positions``) span a slider's whole live range, are snapped to the live
+slider's step, and include its default.
 
 Frames are encoded as lossless WebP (``encode``): the decoded pixels are
 exactly the live panel's PNG pixels (tested), at 40 to 60 % of the bytes of a
-PNG, which keeps a chapter page with all its frames within its weight budget. This module knows nothing of ipywidgets or matplotlib: ``GainPanel``
+PNG, which keeps a chapter page with all its frames within its weight budget.
+This module knows nothing of ipywidgets or matplotlib: ``GainPanel``
 supplies the sliders (as ``Axis``) and a function that renders one frame.
 """
 
@@ -73,7 +75,8 @@ class Axis:
         if len(self.values) < 2 or len(self.texts) != len(self.values):
             raise ValueError(f"Axis {self.name!r}: needs >= 2 values, each with a readout text")
         if not 0 <= self.default < len(self.values):
-            raise ValueError(f"Axis {self.name!r}: default index {self.default} outside 0..{len(self.values) - 1}")
+            raise ValueError(f"Axis {self.name!r}: default index {self.default} "
+                             f"outside 0..{len(self.values) - 1}")
 
 
 def _snap(x, lo, step):
@@ -101,7 +104,8 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     [0.001, 0.01, 0.1, 1.0, 10.0]
     """
     for label, v in (("lo", lo), ("hi", hi), ("default", default)):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+        numeric = isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
+        if not numeric or not math.isfinite(v):
             raise ValueError(f"positions: {label} must be a finite number, got {v!r}")
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
         raise ValueError(f"positions: n must be an integer >= 2, got {n!r}")
@@ -245,7 +249,8 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
         raise ValueError(f"static_panel: axis names repeat: {names}")
     for pair in grids:
         if len(pair) != 2 or len(set(pair)) != 2 or any(p not in names for p in pair):
-            raise ValueError(f"static_panel: a grid is a pair of two different axis names from {names}, got {pair!r}")
+            raise ValueError(f"static_panel: a grid is a pair of two different axis names "
+                             f"from {names}, got {pair!r}")
         for p in pair:
             if len(axes[names.index(p)].grid) < 2:
                 raise ValueError(f"static_panel: axis {p!r} is in a grid but has no grid positions")
@@ -280,8 +285,8 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
     for a in axes:
         values = ", ".join(a.texts)
         controls.append(
-            f'<label class="armlib-frames-control" style="display:grid;grid-template-columns:minmax(4em,auto) '
-            f'1fr 3.5em;align-items:center;gap:0.4em">'
+            f'<label class="armlib-frames-control" style="display:grid;'
+            f'grid-template-columns:minmax(4em,auto) 1fr 3.5em;align-items:center;gap:0.4em">'
             f'<span>{esc(a.label)}</span>'
             f'<input class="armlib-frames-range" type="range" min="0" max="{len(a.values) - 1}" step="1" '
             f'value="{a.default}" data-name="{esc(a.name)}" aria-valuetext="{esc(a.texts[a.default])}" '

@@ -170,8 +170,8 @@ def _png(pixels: np.ndarray, level: int = 1) -> bytes:
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
 
     header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
-            + chunk(b"IEND", b""))
+    data = zlib.compress(raw.tobytes(), level)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data) + chunk(b"IEND", b"")
 
 
 def _describe(values, sliders) -> str:
@@ -228,14 +228,16 @@ class GainPanel:
                 raise ValueError(f"GainPanel: {label} must be a positive number, got {v!r}")
         _frames.wanted(frames)                                   # checks the flag
         if isinstance(positions, bool) or not isinstance(positions, int) or positions < _frames.MIN_POSITIONS:
-            raise ValueError(f"GainPanel: positions must be an integer >= {_frames.MIN_POSITIONS}, got {positions!r}")
+            raise ValueError(f"GainPanel: positions must be an integer >= {_frames.MIN_POSITIONS}, "
+                             f"got {positions!r}")
         if (isinstance(grid_positions, bool) or not isinstance(grid_positions, int)
                 or not _frames.MIN_GRID <= grid_positions <= positions):
             raise ValueError(f"GainPanel: grid_positions must be an integer from {_frames.MIN_GRID} to "
                              f"positions ({positions}), got {grid_positions!r}")
         if grid is not None and (isinstance(grid, str) or len(tuple(grid)) != 2 or len(set(grid)) != 2
                                  or any(g not in sliders for g in grid)):
-            raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, got {grid!r}")
+            raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, "
+                             f"got {grid!r}")
         self.fig = fig
         self.redraw_fn = redraw
         self.dpi, self.density, self.blit = dpi, density, blit
@@ -249,8 +251,8 @@ class GainPanel:
         self.css_size = (round(w), round(h))
         self.image = widgets.Image(format="png", width=str(self.css_size[0]))
         self.status = widgets.HTML()
-        self.widget = widgets.VBox([widgets.HBox(list(sliders.values()), layout=widgets.Layout(flex_flow="row wrap")),
-                                    self.status, self.image])
+        row = widgets.HBox(list(sliders.values()), layout=widgets.Layout(flex_flow="row wrap"))
+        self.widget = widgets.VBox([row, self.status, self.image])
         self.last_ms = self.last_redraw_ms = self.last_png_ms = float("nan")
         self.last_full_draw, self.full_draws, self.updates = True, 0, 0
         self._agg = None
@@ -376,7 +378,8 @@ class GainPanel:
         try:
             for k, (name, value) in enumerate(moves):
                 if name not in self.sliders:
-                    raise ValueError(f"time_moves: move {k} names slider {name!r}; the panel has {list(self.sliders)}")
+                    raise ValueError(f"time_moves: move {k} names slider {name!r}; "
+                                     f"the panel has {list(self.sliders)}")
                 if full_draw:
                     self.invalidate()
                 n0, t0, c0 = self.updates, time.perf_counter(), time.process_time()
@@ -497,7 +500,8 @@ class GainPanel:
         legend_pixels = [agg.copy_from_bbox(leg.get_window_extent(renderer).padded(1))
                          for leg in legends if leg.get_visible()]
         axes = [ax for ax, _ in per_axes]
-        self._kept[_static_key(fig, axes)] = kept = (picture, legend_pixels)  # after the draw: layouts move axes
+        kept = (picture, legend_pixels)
+        self._kept[_static_key(fig, axes)] = kept       # the key after the draw: layouts move axes
         while len(self._kept) > _KEPT_BACKGROUNDS:
             self._kept.popitem(last=False)
         return kept
@@ -505,8 +509,9 @@ class GainPanel:
     # ------------------------------------------------------------ static book
     def _snapshot(self):
         """The values on show and every axes' limits (and autoscale flags): what ``_restore`` needs."""
-        return self.values(), {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_autoscalex_on(), ax.get_autoscaley_on())
-                               for ax in self.fig.axes}
+        limits = {ax: (ax.get_xlim(), ax.get_ylim(), ax.get_autoscalex_on(), ax.get_autoscaley_on())
+                  for ax in self.fig.axes}
+        return self.values(), limits
 
     def _back_to(self, snapshot):
         """``redraw`` at the snapshot's values, then its axes limits (which ``steady_ylim`` may have kept)."""
@@ -561,9 +566,11 @@ class GainPanel:
         for name, s in self.sliders.items():
             log = isinstance(s, widgets.FloatLogSlider)
             if log and getattr(s, "base", 10) != 10:
-                raise ValueError(f"GainPanel frames: slider {name!r} is a log slider of base {s.base}; only 10 is supported")
+                raise ValueError(f"GainPanel frames: slider {name!r} is a log slider of base {s.base}; "
+                                 "only 10 is supported")
             if not all(hasattr(s, k) for k in ("min", "max", "step", "value")):
-                raise ValueError(f"GainPanel frames: slider {name!r} ({type(s).__name__}) has no numeric range")
+                raise ValueError(f"GainPanel frames: slider {name!r} ({type(s).__name__}) "
+                                 "has no numeric range")
             step = float(s.step) if s.step else None
             pos = _frames.positions(s.min, s.max, s.value, self.positions, step=step, log=log)
             if len(pos) < _frames.MIN_POSITIONS:

@@ -113,7 +113,8 @@ def test_every_frame_is_the_live_png_at_its_gains(rendered):
     data = panel_data(html)
     names = [s["name"] for s in data["sliders"]]
     assert len(data["frames"]) == 1 + 8 + 8                        # two sliders, 9 positions each
-    live_values = {"k": frames.positions(0.5, 3.0, 1.0, step=0.01), "c": frames.positions(-2.0, 2.0, 0.5, step=0.1)}
+    live_values = {"k": frames.positions(0.5, 3.0, 1.0, step=0.01),
+                   "c": frames.positions(-2.0, 2.0, 0.5, step=0.1)}
     checked = 0
     for key in data["frames"]:
         idx = [int(i) for i in key.split(",")]
@@ -124,7 +125,8 @@ def test_every_frame_is_the_live_png_at_its_gains(rendered):
                 if v != fresh.sliders[n].value:
                     fresh.sliders[n].value = v                     # ... moved there, as a reader would
             assert not fresh.status.value
-            assert np.array_equal(frame_pixels(data, key), pixels(fresh.image.value)), f"frame {key} ({gains})"
+            assert np.array_equal(frame_pixels(data, key), pixels(fresh.image.value)), \
+                f"frame {key} ({gains})"
             checked += 1
         finally:
             plt.close(fresh.fig)
@@ -197,7 +199,8 @@ def test_grid_of_two_sliders():
         k, c = data["sliders"]
         assert data["grids"] == [["k", "c"]]
         assert len(k["texts"]) == 9 and len(c["texts"]) == 9         # the grid takes 7 of each slider's 9
-        n_grid = sum(1 for key in data["frames"] if all(int(i) != s["default"] for i, s in zip(key.split(","), (k, c))))
+        n_grid = sum(1 for key in data["frames"]
+                     if all(int(i) != s["default"] for i, s in zip(key.split(","), (k, c))))
         assert n_grid == 6 * 6                                     # 7 x 7 minus the default row and column
         assert "k and c also together (7 x 7)" in html
     finally:
@@ -230,7 +233,8 @@ def test_one_output_two_renderings(monkeypatch):
         assert "application/vnd.jupyter.widget-view+json" in live and "text/html" not in live
         monkeypatch.setenv(frames.ENV, "1")                        # as in the book build
         both = p._repr_mimebundle_()
-        assert "application/vnd.jupyter.widget-view+json" in both and 'class="armlib-frames"' in both["text/html"]
+        assert "application/vnd.jupyter.widget-view+json" in both
+        assert 'class="armlib-frames"' in both["text/html"]
         assert "text/html" not in new_panel(frames=False, small=True)._repr_mimebundle_()
     finally:
         plt.close("all")

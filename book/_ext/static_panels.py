@@ -3,7 +3,8 @@
 * ``builder-inited`` (HTML builders): ``ARMLIB_FRAMES=1`` goes into the
   environment of the kernels that myst-nb starts, so a displayed ``GainPanel``
   carries its precomputed panel (``text/html``) beside the widget view. Only
-  the book build makes frames: nbval and JupyterLab kernels do not pay for them.
+  the book build makes frames: nbval and JupyterLab kernels do not pay for them
+  (``ARMLIB_FRAMES=0 make chapter CH=p2`` skips them for a quicker look).
 * ``html-page-context``, on a page with a panel: each frame (a ``data:`` URI
   in the cell output) is written once to ``_images/armlib-frames/`` under the
   hash of its bytes and referenced from there (a quarter fewer bytes than
@@ -33,7 +34,9 @@ _WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 
 
 def _frames_for_kernels(app: Sphinx):
-    if app.builder.format == "html":
+    # ARMLIB_FRAMES=0 in the environment skips the frames (a quicker look at a chapter's text;
+    # the slider panels then show as text)
+    if app.builder.format == "html" and os.environ.get(ENV) != "0":
         os.environ[ENV] = "1"
 
 

@@ -63,7 +63,8 @@ def live_panel(notebook: pathlib.Path) -> tuple[list[dict], bytes]:
     box = model(views[0]["model_id"])
     row = model(box["state"]["children"][0])
     image = model(box["state"]["children"][-1])
-    assert image["model_name"] == "ImageModel", f"{notebook.name}: the panel's last child is {image['model_name']}"
+    assert image["model_name"] == "ImageModel", \
+        f"{notebook.name}: the panel's last child is {image['model_name']}"
     png = base64.b64decode(next(b["data"] for b in image["buffers"] if b["path"] == ["value"]))
     out = []
     for ref in row["state"]["children"]:
@@ -100,7 +101,8 @@ PANEL_JS = """() => {
     widgetScripts: cell.querySelectorAll('script[type="application/vnd.jupyter.widget-view+json"]').length,
     note: p.querySelector('.armlib-frames-note').textContent.trim(),
     inputs: inputs.map(i => ({type: i.type, min: +i.min, max: +i.max, step: i.step, value: +i.value,
-                              disabled: i.disabled, readout: i.parentElement.querySelector('output').textContent,
+                              disabled: i.disabled,
+                              readout: i.parentElement.querySelector('output').textContent,
                               label: i.parentElement.querySelector('span').textContent})),
     data, src: img.src, complete: img.complete, naturalWidth: img.naturalWidth,
     cssWidth: img.getBoundingClientRect().width, widthAttr: +img.getAttribute('width'),
@@ -209,7 +211,8 @@ def test_static_panel(browser, site, notebook):
             if n < MIN_POSITIONS or len(texts) != n:
                 problems.append(f"{name}: {n} positions ({len(texts)} readouts), want >= {MIN_POSITIONS}")
             if not (_close(texts[0], s["min"]) and _close(texts[-1], s["max"])):
-                problems.append(f"{name}: positions {texts[0]} .. {texts[-1]}, live range {s['min']} .. {s['max']}")
+                problems.append(f"{name}: positions {texts[0]} .. {texts[-1]}, "
+                                f"live range {s['min']} .. {s['max']}")
             if inp["value"] != sl["default"] or not _close(inp["readout"], s["value"]):
                 problems.append(f"{name}: starts at position {inp['value']} ({inp['readout']}), "
                                 f"live default {s['value']}")
@@ -241,7 +244,8 @@ def test_static_panel(browser, site, notebook):
                                      f"(state {st})") from exc
             move = page.evaluate("() => window.__armlibMove")
             want = sl["default"] + (1 if up else -1)
-            assert move["value"] == want, f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
+            assert move["value"] == want, \
+                f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
             combo = defaults[:j] + [want] + defaults[j + 1:]
             assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
             assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
@@ -264,10 +268,11 @@ def test_static_panel(browser, site, notebook):
                 st = page.evaluate(STATE_JS)
                 both = ",".join(map(str, [defaults[0] + 1, st["values"][1]] + defaults[2:]))
                 if both not in data["frames"]:
-                    assert st["values"][0] == defaults[0], f"{docname}: the first slider did not go back ({st})"
+                    assert st["values"][0] == defaults[0], \
+                        f"{docname}: the first slider did not go back ({st})"
                     assert data["sliders"][0]["label"] in st["status"] and "went back" in st["status"], \
-                        f"{docname}: the status line does not say that {data['sliders'][0]['label']} went back: " \
-                        f"{st['status']!r}"
+                        f"{docname}: the status line does not say that " \
+                        f"{data['sliders'][0]['label']} went back: {st['status']!r}"
 
         offsite = sorted({u for u in requests if urlsplit(u).scheme not in ("data", "blob", "about")
                           and urlsplit(u).hostname != "127.0.0.1"})
