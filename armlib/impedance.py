@@ -304,10 +304,12 @@ class TwoSpringImpedance:
         Differentiated by the complex step: ``_law`` runs on complex numbers
         (the arm's sympy kinematics, H and g evaluated by numpy), and
         d tau/dx_i = Im tau(x + i h e_i) / h with h = 1e-30, exact to rounding
-        since nothing is subtracted. At a rest pose of the closed loop the
-        linearised motion is H(q_eq) dq'' + D dq' + K dq = 0 when g is
-        compensated or absent (eq:p1-linear); K is then the Hessian of the
-        spring energy (plus the posture term's stiffness).
+        since nothing is subtracted. At a rest pose of the closed loop
+        without gravity the linearised motion is H(q_eq) dq'' + D dq' + K dq = 0
+        (eq:p1-linear), and K is the Hessian of the spring energy (plus the
+        posture term's stiffness). With ``gravity=True`` tau contains g(q), so
+        K contains -dg/dq, which the plant's own g cancels: the closed loop's
+        stiffness is then K + dg/dq(q_eq).
         """
         q_eq = vector("q_eq", q_eq, self.n)
         arm, G, h = self._num, self.gains, 1e-30

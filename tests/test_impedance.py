@@ -147,6 +147,18 @@ def test_linearisation_at_the_target_is_eq_p1_linear():
     np.testing.assert_allclose(D, J_e.T @ ctrl.K_de @ J_e + J_2.T @ ctrl.K_d2 @ J_2, atol=1e-12)
 
 
+def test_linearisation_with_gravity_compensated_contains_minus_dg_dq():
+    """gravity=True: K + dg/dq is the closed loop's stiffness, the horizontal arm's K."""
+    q = Q_STAR + np.array([0.2, -0.1, 0.3, 0.1])          # not an equilibrium either
+    K_0, D_0 = TwoSpringImpedance(ARM, X_E, X_2, **GAINS).linearisation(q)
+    K_v, D_v = TwoSpringImpedance(ARM_V, X_E, X_2, **GAINS, gravity=True).linearisation(q)
+    h = 1e-6
+    dg = np.column_stack([(ARM_V.g(q + h * e) - ARM_V.g(q - h * e)) / (2 * h) for e in np.eye(4)])
+    assert np.abs(dg).max() > 10.0                        # gravity matters here
+    np.testing.assert_allclose(K_v + dg, K_0, atol=1e-7 * np.abs(K_0).max())
+    np.testing.assert_allclose(D_v, D_0, atol=1e-12)
+
+
 def test_storage_function_decreases_at_the_stated_rate():
     ctrl = TwoSpringImpedance(ARM, X_E, X_2, **GAINS, K_q=K_Q)
     r = simulate(ARM, ctrl, 2.0, Q_STAR + np.array([-0.3, 0.2, -0.2, 0.3]), n_out=2001)
