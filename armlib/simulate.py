@@ -32,7 +32,7 @@ from functools import partial
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
-from . import events, fast
+from . import actuation, events, fast
 from .failures import SimulationError, Stop, Watch, report
 from .checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
 
@@ -88,8 +88,9 @@ class SimResult:
 
 def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out: int = 1001,
              t_eval=None, method: str | None = None, rtol: float = 1e-8, atol: float = 1e-10,
-             max_step: float = np.inf, disturbance=None, fused: bool = True,
-             max_nfev: int = 250_000, max_seconds: float = 120.0) -> SimResult:
+             max_step: float = np.inf, disturbance=None, tau_max=None, sensor=None,
+             fused: bool = True, max_nfev: int = 250_000,
+             max_seconds: float = 120.0) -> SimResult:
     """Integrate ``H q'' + C q' + D q' + g = tau (+ disturbance)`` in closed loop.
 
     ``controller(t, q, dq, z, ref) -> (tau, dz)`` with its initial state in
@@ -103,6 +104,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     or one entry per state (a looser tolerance errs by the size of the state);
     ``max_step`` positive, or inf for no limit; ``n_out`` in 2..1e6, or
     ``t_eval``, 1 to 1e6 increasing times in [0, t_final].
+
+    The plant side (:mod:`armlib.actuation`): ``tau_max`` (a number or one per
+    joint) saturates the actuators, and the result's ``tau`` is then the
+    applied torque; ``sensor`` (an :class:`armlib.actuation.Sensor`) makes the
+    loop a sampled one with noisy measurements, its plant integrated by RK4
+    between samples (so ``method``, ``rtol``, ``atol`` and ``max_step`` do not
+    apply, and ``method`` must be None).
 
     ``fused=False`` forces the generic loop (plant and controller called
     separately), which is what the fused code is checked against.
@@ -121,8 +129,11 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     q0 = vector("q0", q0, n)
     dq0 = np.zeros(n) if dq0 is None else vector("dq0", dq0, n)
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
+    if sensor is not None and method is not None:
+        raise ValueError(f"method={method!r} does not apply to a sampled loop (sensor=...)")
     t_eval, method, rtol, atol, max_step = _solver_arguments(
         t_final, n_out, t_eval, method, rtol, atol, max_step, controller, 2 * n + z0.shape[0])
+    limit = None if tau_max is None else actuation.TorqueLimit(tau_max, n)
     max_nfev = integer("max_nfev", max_nfev, 1)
     max_seconds = positive_or_inf("max_seconds", max_seconds)
     fused = flag("fused", fused)
@@ -137,13 +148,23 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     def generic(t, x):
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
         tau, dz = law(t, q, dq, z, ref_at(t))
+        if limit is not None:
+            tau = limit(tau)
         if disturbance is not None:
             tau = tau + disturbance(t, q, dq)
         return np.concatenate((dq, forward(q, dq, tau), dz))
 
     x0 = np.concatenate((q0, dq0, z0))
     _probe(controller, disturbance, reference, n, q0, dq0, z0)
-    loop = fast.compile_closed_loop(plant, controller, reference) if fused and disturbance is None else None
+    if sensor is not None:
+        t_grid, X, tau, nfev, t_reached = actuation.run_sampled(
+            plant, controller, ref_at, x0, t_eval, t_final, sensor, limit, disturbance)
+        if t_reached < t_final:
+            raise SimulationError(t_reached, t_final, "the state became non-finite", "non-finite")
+        return SimResult(t_grid, X[:, :n], X[:, n:2 * n], X[:, 2 * n:], tau, *desired, controller,
+                         plant, nfev, {"fused": False, "method": "sampled", "sensor": sensor})
+    plain = fused and disturbance is None and limit is None
+    loop = fast.compile_closed_loop(plant, controller, reference) if plain else None
     f = generic if loop is None else loop.rhs if bounds is None else loop.nominal
     if loop is not None:
         _check_fused(f, generic, x0, t_final)
@@ -165,6 +186,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         for i, ti in enumerate(t_grid):
             ref = None if q_d is None else (q_d[i], dq_d[i], ddq_d[i])
             tau[i] = controller(ti, q[i], dq[i], z[i], ref)[0]
+        tau = tau if limit is None else limit(tau)
     return SimResult(t_grid, q, dq, z if nz else np.zeros((t_grid.shape[0], 0)), tau, q_d, dq_d,
                      ddq_d, controller, plant, nfev, {"fused": loop is not None, "method": method,
                                                       "switches": switches})
