@@ -1,7 +1,8 @@
 """Gain sliders that re-simulate and redraw one matplotlib figure in place.
 
-A notebook builds its figure once, draws the default gains as an ordinary
-cell output, then wraps it; the panel is the last expression of its cell:
+A notebook builds its figure once at the default gains (without showing it:
+the panel shows it, so it would appear twice), then wraps it; the panel is the
+last expression of its cell:
 
     panel = GainPanel(fig, redraw, K_D=slider(10, 1, 50), Lambda=slider(5, 1, 20))
     panel
