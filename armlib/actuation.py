@@ -16,7 +16,8 @@ Both are options of :func:`armlib.simulate`, on the plant side of the loop:
   integrated between samples by the classical fourth-order Runge-Kutta method
   with steps of at most ``Sensor.max_step``. With ``sigma_q = sigma_dq = 0``
   this is the noise-free sampled loop, which tends to the continuous one as
-  the rate grows.
+  the rate grows. The plant's evaluations (four per RK4 step) count against
+  ``simulate``'s work cap (``max_nfev``, ``max_seconds``).
 
 Bad input (a negative or NaN limit or standard deviation, a non-positive
 rate) raises ValueError naming the argument.
@@ -29,6 +30,7 @@ import math
 import numpy as np
 
 from .checks import integer, positive_scalar, positive_vector, real_array
+from .failures import Stop, Watch
 
 __all__ = ["TorqueLimit", "Sensor", "run_sampled", "MAX_SAMPLES"]
 
@@ -97,16 +99,23 @@ class Sensor:
                 f"seed={self.seed})")
 
 
-def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=None, disturbance=None):
-    """The digital loop of :class:`Sensor` from ``x0 = (q, q', z)``: (t_eval, X, tau, nfev, t_reached).
+def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=None, disturbance=None,
+                max_nfev: int = 250_000, max_seconds: float = math.inf):
+    """The digital loop of :class:`Sensor` from ``x0 = (q, q', z)``: (t_eval, X, tau, nfev).
 
     ``ref_at(t)`` gives the reference at a sample time; ``limit`` (a
     :class:`TorqueLimit` or None) saturates each held torque; ``disturbance(t,
     q, q')`` is added at the plant inside the integration. ``X`` holds the true
     state on ``t_eval`` (increasing, within [0, t_final]); ``tau`` is the torque
     applied there (at a sample time, the one computed at it); ``nfev`` counts
-    the plant's right-hand-side evaluations. If the state stops being finite,
-    the loop ends there and ``t_reached`` (otherwise ``t_final``) says when.
+    the plant's right-hand-side evaluations (four per RK4 step).
+
+    The plant's right-hand side runs under the work cap of
+    :class:`armlib.failures.Watch` (``max_nfev`` evaluations, ``max_seconds`` of
+    wall time), as a continuous run of :func:`armlib.simulate` does. The run
+    ends with a :class:`armlib.failures.Stop` at the work cap, or when the state
+    stops being finite (then with the last sample time and state at which it was
+    finite); ``simulate`` turns it into its SimulationError.
     """
     n = plant.n
     h = 1.0 / sensor.rate
@@ -117,20 +126,28 @@ def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=No
     n_q, n_dq = sensor.noise(count + 1, n)                       # the last: a reading at t_final
     forward = plant.forward
     nfev = 0
+    held = [None]                                                # the torque held over this interval
 
-    def accel(t, q, dq, tau):
+    def plant_rhs(t, x):  # x = (q, q', z): the whole state, so that a failure report can show it
+        q_, dq_ = x[:n], x[n:2 * n]
+        tau = held[0] if disturbance is None else held[0] + disturbance(t, q_, dq_)
+        return forward(q_, dq_, tau)
+
+    watch = Watch(plant_rhs, max_nfev, max_seconds).rhs
+
+    def accel(t, q, dq):
         nonlocal nfev
         nfev += 1
-        return forward(q, dq, tau if disturbance is None else tau + disturbance(t, q, dq))
+        return watch(t, np.concatenate((q, dq, z_k)))
 
-    def rk4(t, q, dq, tau, dt):
-        a1 = accel(t, q, dq, tau)
+    def rk4(t, q, dq, dt):
+        a1 = accel(t, q, dq)
         v2 = dq + 0.5 * dt * a1
-        a2 = accel(t + 0.5 * dt, q + 0.5 * dt * dq, v2, tau)
+        a2 = accel(t + 0.5 * dt, q + 0.5 * dt * dq, v2)
         v3 = dq + 0.5 * dt * a2
-        a3 = accel(t + 0.5 * dt, q + 0.5 * dt * v2, v3, tau)
+        a3 = accel(t + 0.5 * dt, q + 0.5 * dt * v2, v3)
         v4 = dq + dt * a3
-        a4 = accel(t + dt, q + dt * v3, v4, tau)
+        a4 = accel(t + dt, q + dt * v3, v4)
         return (q + dt / 6.0 * (dq + 2.0 * v2 + 2.0 * v3 + v4),
                 dq + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4))
 
@@ -138,45 +155,52 @@ def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=No
         tau, dz = controller(t, q + n_q[k], dq + n_dq[k], z, ref_at(t))
         return (tau if limit is None else limit(tau)), np.asarray(dz, float)
 
-    def finite():  # a NaN or an infinity anywhere makes the sum non-finite
-        return math.isfinite(float(q.sum() + dq.sum() + z.sum()))
+    def state():
+        return np.concatenate((q, dq, z))
 
     q, dq, z = x0[:n].copy(), x0[n:2 * n].copy(), x0[2 * n:].copy()
     X = np.empty((t_eval.shape[0], x0.shape[0]))
     tau_out = np.empty((t_eval.shape[0], n))
     tol = 1e-9 * h
     j = 0                                                        # the next output
+    t_ok, x_ok = 0.0, state()                                    # the last sample with a finite state
     with np.errstate(over="ignore", invalid="ignore"):          # checked once per sample
-        for k in range(count):
-            t = k * h
-            if not finite():
-                return t_eval, X, tau_out, nfev, t
-            t_end = min((k + 1) * h, t_final)
-            tau, dz = read(k, t, q, dq, z)
-            z_k, t_k = z, t
-            while True:
-                # integrate to the next output inside the interval, or to its end
-                inside = j < t_eval.shape[0] and t_eval[j] < t_end - tol
-                stop = t_eval[j] if inside else t_end
-                if stop - t > tol:
-                    steps = int(np.ceil((stop - t) / sensor.max_step - 1e-9))
-                    dt = (stop - t) / steps
-                    try:
-                        for _ in range(steps):
-                            q, dq = rk4(t, q, dq, tau, dt)
-                            t += dt
-                    except (ValueError, OverflowError):   # math.cos(inf) and the like
-                        return t_eval, X, tau_out, nfev, t
-                t = stop
-                z = z_k + (t - t_k) * dz
-                if not inside:
+        try:
+            for k in range(count + 1):
+                t = k * h if k < count else t_final
+                x_now = state()
+                # a NaN or an infinity anywhere makes the sum non-finite
+                if not math.isfinite(float(x_now.sum())):
+                    raise Stop("non-finite", f"the state became non-finite after t = {t_ok:.6g} s",
+                               t_ok, x_ok)
+                t_ok, x_ok = t, x_now
+                if k == count:
                     break
-                X[j] = np.concatenate((q, dq, z))
-                tau_out[j] = tau
-                j += 1
-        if not finite():
-            return t_eval, X, tau_out, nfev, (count - 1) * h
+                t_end = min((k + 1) * h, t_final)
+                held[0], dz = read(k, t, q, dq, z)
+                z_k, t_k = z, t
+                while True:
+                    # integrate to the next output inside the interval, or to its end
+                    inside = j < t_eval.shape[0] and t_eval[j] < t_end - tol
+                    t_to = t_eval[j] if inside else t_end
+                    if t_to - t > tol:
+                        steps = int(np.ceil((t_to - t) / sensor.max_step - 1e-9))
+                        dt = (t_to - t) / steps
+                        for _ in range(steps):
+                            q, dq = rk4(t, q, dq, dt)
+                            t += dt
+                    t = t_to
+                    z = z_k + (t - t_k) * dz
+                    if not inside:
+                        break
+                    X[j] = np.concatenate((q, dq, z))
+                    tau_out[j] = held[0]
+                    j += 1
+        except Stop as stop:
+            if stop.x is None or not np.all(np.isfinite(stop.x)):   # the state went bad inside a step
+                stop.t, stop.x, stop.replay = t_ok, x_ok, False
+            raise
         tau_final, _ = read(count, t_final, q, dq, z)
     X[j:] = np.concatenate((q, dq, z))                           # the outputs at t_final
     tau_out[j:] = tau_final
-    return t_eval, X, tau_out, nfev, t_final
+    return t_eval, X, tau_out, nfev

@@ -3,7 +3,9 @@
 ``W(t0, t1) = int_{t0}^{t1} Y_d^T Y_d dt`` with ``Y_d(t) = Y(q_d, q'_d, q'_d, q''_d)``,
 the regressor along the desired trajectory (at q~ = 0, where q'_r = q'_d and
 q''_r = q''_d). ``Y_d`` is persistently exciting when ``W(t0, t0 + T) >= alpha I``
-for some T, alpha > 0 and every t0 (def-p2-pe); then the estimates converge.
+for some T, alpha > 0 and every t0 >= 0; under the hypotheses of Problem 2's
+proposition (prop-p2-pe) the estimates then converge. The condition is sufficient,
+not necessary: directions that Y_d keeps exciting converge without it.
 """
 
 from __future__ import annotations

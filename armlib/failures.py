@@ -141,6 +141,9 @@ def report(stop, t_final, method, pieces, x0) -> SimulationError:
         what = culprit(stop.t_bad, stop.x_bad, pieces)
         raised = f" ({stop.detail})" if stop.detail and stop.detail not in what else ""
         detail = f"at t = {stop.t_bad:.6g} s {what}{raised}"
+    elif stop.reason in ("max_nfev", "max_seconds") and method == "sampled":
+        detail += (" (a sampled loop: four evaluations per RK4 step of at most Sensor.max_step); "
+                   f"try a lower rate, a larger max_step, a shorter run, or a larger {stop.reason}")
     elif stop.reason in ("max_nfev", "max_seconds"):
         detail += (f" (method {method!r}): the loop is stiff for this method or the run is long; "
                    f"try method='odeint' or 'Radau', smaller gains, or a larger {stop.reason}")

@@ -118,6 +118,8 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     Work cap: the run stops after ``max_nfev`` evaluations of the right-hand
     side or ``max_seconds`` of wall time (a stiff loop under an explicit method
     can otherwise run for hours); the notebooks' longest run needs about 5e4.
+    A sampled loop counts its plant's evaluations, four per RK4 step (4e4 for
+    10 s at 1 kHz with steps of 1 ms).
 
     Raises :class:`SimulationError` if the solver stops before ``t_final``: at
     the work cap, when the state blows up or a piece of the loop returns a
@@ -157,10 +159,13 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     x0 = np.concatenate((q0, dq0, z0))
     _probe(controller, disturbance, reference, n, q0, dq0, z0)
     if sensor is not None:
-        t_grid, X, tau, nfev, t_reached = actuation.run_sampled(
-            plant, controller, ref_at, x0, t_eval, t_final, sensor, limit, disturbance)
-        if t_reached < t_final:
-            raise SimulationError(t_reached, t_final, "the state became non-finite", "non-finite")
+        try:
+            t_grid, X, tau, nfev = actuation.run_sampled(
+                plant, controller, ref_at, x0, t_eval, t_final, sensor, limit, disturbance,
+                max_nfev, max_seconds)
+        except Stop as stop:
+            pieces = (n, plant, controller, ref_at, disturbance)
+            raise report(stop, t_final, "sampled", pieces, x0) from stop.__cause__
         return SimResult(t_grid, X[:, :n], X[:, n:2 * n], X[:, 2 * n:], tau, *desired, controller,
                          plant, nfev, {"fused": False, "method": "sampled", "sensor": sensor})
     plain = fused and disturbance is None and limit is None

@@ -1,5 +1,7 @@
 """armlib.actuation: actuator torque limits and the sampled, noisy sensor, as simulate options."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -158,3 +160,52 @@ def test_a_sampled_loop_that_blows_up_says_when(loop):
     huge = Recorder(tau=lambda t: np.full(2, 1e200))
     with pytest.raises(SimulationError, match="non-finite"):
         simulate(arm, huge, 1.0, [0.0, 0.0], n_out=11, sensor=Sensor(100.0))
+    late = Recorder(tau=lambda t: np.full(2, 1e200 if t > 0.045 else 0.0))    # from the sample at 0.05 s
+    with pytest.raises(SimulationError, match="non-finite") as info:
+        simulate(arm, late, 1.0, [0.3, 0.0], n_out=11, sensor=Sensor(100.0))
+    falling = simulate(arm, Recorder(), 0.05, [0.3, 0.0], n_out=2, sensor=Sensor(100.0))
+    assert info.value.t_reached == pytest.approx(0.05)                         # the last finite state
+    assert np.allclose(info.value.q, falling.q[-1]) and np.allclose(info.value.dq, falling.dq[-1])
+
+
+def test_a_sampled_loop_keeps_to_the_work_cap(loop):
+    arm, ref, ctrl = loop
+    q0, dq0, _ = ref(0.0)
+    run = dict(reference=ref, n_out=11, sensor=Sensor(1000.0))    # 1 s: 1000 RK4 steps, 4000 evaluations
+    assert simulate(arm, ctrl, 1.0, q0, dq0, max_nfev=4000, **run).nfev == 4000
+    with pytest.raises(SimulationError, match="max_nfev") as info:
+        simulate(arm, ctrl, 1.0, q0, dq0, max_nfev=3999, **run)
+    assert info.value.reason == "max_nfev"
+    with pytest.raises(SimulationError, match="max_nfev") as info:
+        simulate(arm, ctrl, 1.0, q0, dq0, max_nfev=2000, **run)            # half way
+    err = info.value
+    assert "sampled loop" in str(err) and "try method" not in str(err)
+    assert 0.49 < err.t_reached <= 0.5 and np.abs(err.q - ref(err.t_reached)[0]).max() < 0.1
+    with pytest.raises(SimulationError, match="max_seconds") as info:
+        simulate(arm, ctrl, 1.0, q0, dq0, max_seconds=1e-9, **run)
+    assert info.value.reason == "max_seconds" and info.value.t_reached < 1.0
+
+
+def test_a_piece_that_raises_in_a_sampled_loop_is_named():
+    arm = TwoLinkArm()
+
+    def domain_error(t, q, dq):
+        if t > 0.05:
+            math.sqrt(-1.0)                        # ValueError: math domain error
+        return np.zeros(2)
+    with pytest.raises(SimulationError, match="disturbance raised ValueError") as info:
+        simulate(arm, Recorder(), 0.1, [0.0, 0.0], n_out=11, sensor=Sensor(100.0), disturbance=domain_error)
+    assert info.value.reason == "non-finite" and 0.05 < info.value.t_reached <= 0.06
+
+
+def test_a_sampled_loop_that_fails_inside_a_step_reports_the_last_finite_sample():
+    arm = TwoLinkArm()
+
+    def push(t, q, dq):       # raises, as math.cos(inf) does, once the state is not finite: inside a step
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise OverflowError("the state is not finite")
+        return np.full(2, 1e200 if t > 0.0505 else 0.0)
+    with pytest.raises(SimulationError, match="the state itself is not finite") as info:
+        simulate(arm, Recorder(), 1.0, [0.3, 0.0], n_out=11, sensor=Sensor(100.0), disturbance=push)
+    assert info.value.reason == "non-finite"
+    assert info.value.t_reached == pytest.approx(0.05) and np.all(np.isfinite(info.value.q))
