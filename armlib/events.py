@@ -2,8 +2,9 @@
 
 Integrated as one discontinuous right-hand side, the projected update of
 :mod:`armlib.projection` lets a step that crosses a bound carry the nominal
-update past it, and the estimate ends the step outside the set by a multiple
-of the tolerance. Here every component of the estimate is instead, between two
+update past it, and the dense output interpolate across the kink, so a
+returned estimate can lie outside the set by an amount that depends on the
+tolerance. Here every component of the estimate is instead, between two
 switches, either
 
 * *free*: a^'_i = u_i, the nominal update, a smooth right-hand side; or
@@ -13,10 +14,16 @@ so that the solver only ever integrates smooth right-hand sides. A free
 component that reaches its bound is stopped there (its value set to the bound)
 and held; a held one is released when u_i points back into the set. The
 distance of every free component to its bound, and the nominal update of every
-held one, are checked at every step end and every output time, so no returned
-estimate lies outside the set (beyond the rounding of the root's location). A
-switch is located by ``scipy.optimize.brentq`` on the step's dense output, as
-``solve_ivp`` locates its events.
+held one, are checked at every step end and every output time, and the update
+of a held one also at every time at which one of the solver's own evaluations
+(its stages) finds it pointing inward, so no returned estimate lies outside
+the set (beyond the rounding of the root's location). A switch is located by
+``scipy.optimize.brentq`` on the step's dense output, as ``solve_ivp`` locates
+its events, after probing the interval so that the first of several sign
+changes is found (a component released at the start of a step may come back
+to its bound within it). A sign change that starts and ends between two
+checks (a free component that dips out and back within one step) can still go
+unseen, as with ``solve_ivp``'s events.
 
 :func:`solve_projected` returns what ``solve_ivp`` returns (``t``, ``y``,
 ``status``, ``message``, ``nfev``) and the list of switches.
@@ -36,6 +43,8 @@ __all__ = ["ProjectedSolution", "Switch", "solve_projected", "switching_bounds"]
 
 _EPS = np.finfo(float).eps
 _RELEASE_XTOL = 1e-12
+_PROBES = 8  # interior probes of the interval in which a switch is sought
+_LEVELS = 4  # how often the probes zoom in towards a switch that looks immediate
 
 
 @dataclass(frozen=True)
@@ -122,8 +131,13 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
         return ProjectedSolution(t_eval, out, status, message, calls[0], switches)
 
     while True:
-        zero = zi[held_lo | held_hi]
-        last = {}
+        held = held_lo | held_hi
+        zero = zi[held]
+        # while a component is held, the solver's own evaluations (its stages) are
+        # watched for its update turning inward between the step's checks (a held
+        # estimate does not limit the steps); their times become checks too
+        inward = np.where(held_lo, 1.0, np.where(held_hi, -1.0, 0.0))[held]
+        last, hints = {}, []
 
         def rhs(t, x, zero=zero, last=last):
             d = nominal(t, x)
@@ -131,14 +145,22 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             d[zero] = 0.0
             return d
 
+        def rhs_held(t, x, zero=zero, last=last, hints=hints, inward=inward):
+            d = nominal(t, x)
+            last.update(t=t, y=x, u=d[zi])
+            if (inward * d[zero] > 0).any():
+                hints.append(t)
+            d[zero] = 0.0
+            return d
+
         # after a switch, go on with the last accepted step size: a fresh initial-step
         # guess can be far too long for a stiff loop (an explicit stage then overflows)
         first = None if h_last is None else min(h_last, t_end - t0)
-        solver = cls(rhs, t0, y, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                     first_step=first if first and first > 0 else None)
-        u_old = last["u"] if last.get("t") == t0 else nominal(t0, y)[zi]
+        solver = cls(rhs_held if zero.size else rhs, t0, y, t_end, rtol=rtol, atol=atol,
+                     max_step=max_step, first_step=first if first and first > 0 else None)
         event = None
         while event is None:
+            hints.clear()
             message = solver.step()
             if solver.status == "failed":
                 return done(-1, f"{method} failed at t = {solver.t:.6g}: {message}")
@@ -149,8 +171,12 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             else:
                 u_new = nominal(t_new, solver.y)[zi]
             m = int(np.searchsorted(t_eval, t_new, side="right"))
-            sol = solver.dense_output() if m > k else None
-            checks = t_eval[k:m] if m > k and t_eval[m - 1] == t_new else np.append(t_eval[k:m], t_new)
+            outs = t_eval[k:m]
+            checks = outs if m > k and outs[-1] == t_new else np.append(outs, t_new)
+            inner = [t for t in hints if t_old < t < t_new]
+            if inner:
+                checks = np.union1d(checks, inner)
+            sol = solver.dense_output() if m > k or inner else None
             Y = sol(checks) if sol is not None else solver.y[:, None]
             if sol is None:
                 sol = _Lazy(solver)
@@ -159,10 +185,10 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             U = [nominal(tc, Y[:, j])[zi] for j, tc in enumerate(checks[:-1])] if zero.size else []
             U = np.column_stack([*U, u_new])
             event = _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi,
-                                 t_old, checks, Y[zi], u_old, U)
+                                 t_old, checks, Y[zi], U)
             if event is None:
-                out[:, k:m] = Y[:, :m - k]
-                k, u_old = m, u_new
+                out[:, k:m] = Y[:, np.searchsorted(checks, outs)]
+                k = m
                 if solver.status == "finished":
                     return done(0, "The solver successfully reached the end of the integration interval.")
         t_s, i, kind, side = event
@@ -180,7 +206,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             held_lo[i] = held_hi[i] = False
         switches.append(Switch(float(t_s), int(i), kind, side))
         stuck = stuck + 1 if t_s == t0 else 0
-        if stuck > p:  # each component can switch at most once without time advancing
+        if stuck > 2 * p:  # each component can be released and stopped again at one instant
             return done(-1, f"the projection switched {stuck} times at t = {t_s:.6g} without advancing")
         if len(switches) > max_switches:
             return done(-1, f"the projection switched more than {max_switches} times "
@@ -203,12 +229,13 @@ class _Lazy:
         return self._sol(t)
 
 
-def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, u_old, U):
+def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, U):
     """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None.
 
     ``A`` and ``U`` hold the estimate and the nominal update at the times
-    ``checks`` (the step's output times and its end), ``u_old`` the update at
-    ``t_old``; ``U`` has only its last column when no component is held.
+    ``checks`` (the step's output times, the hinted times and its end); ``U`` has
+    only its last column when no component is held. The switch lies between the
+    first check that shows it and the check before (or t_old).
     """
     found = []
     held = held_lo | held_hi
@@ -222,37 +249,54 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
             bound, sign = (lower[i], 1.0) if below else (upper[i], -1.0)
 
             def g(t, i=i, bound=bound, sign=sign):
-                return sign * (sol(t)[zi[i]] - bound)
+                return sign * (sol(t)[zi[i]] - bound)  # >= 0 while in the set
 
-            found.append((_root(g, left, right), int(i), "hold", "lower" if below else "upper"))
+            found.append((_first_root(g, left, right), int(i), "hold", "lower" if below else "upper"))
     sign = np.where(held_lo, 1.0, -1.0)  # the sign of u_i that points into the set
     inward = held[:, None] & (sign[:, None] * U > 0)
     if inward.any():  # a held component's update turned inward
         j = int(np.flatnonzero(inward.any(axis=0))[0])
         left, right = (checks[j - 1] if j else t_old), checks[j]
-        u_left = U[:, j - 1] if j else u_old
         for i in np.flatnonzero(inward[:, j]):
 
             def g(t, i=i):
-                return sign[i] * nominal(t, sol(t))[zi[i]]  # < 0 while u_i points out
+                return -sign[i] * nominal(t, sol(t))[zi[i]]  # >= 0 while u_i points out
 
-            start = left  # (a u_i of exactly 0 there is the root)
-            if sign[i] * u_left[i] > 0:  # the interval's start does not bracket: look inside
-                probes = np.linspace(left, right, 9)[1:-1]
-                outward = [t for t in probes if g(t) < 0]
-                start = outward[-1] if outward else None
             # the release time needs less precision: the estimate does not move while
             # u_i is near zero, so an error dt in it changes a^ by about u_i' dt^2 / 2
-            t_s = right if start is None else _root(g, start, right, xtol=_RELEASE_XTOL)
+            t_s = _first_root(g, left, right, xtol=_RELEASE_XTOL)
             found.append((t_s, int(i), "release", "lower" if held_lo[i] else "upper"))
     return min(found) if found else None
 
 
-def _root(g, left, right, xtol=4 * _EPS):
-    """The root of g in [left, right], where g changes sign; ``left`` when g(left)
-    is already zero or on the far side (a rounding-level start)."""
-    g_left, g_right = g(left), g(right)
-    if g_left == 0.0 or np.sign(g_left) == np.sign(g_right):
-        return float(left)
-    # maxiter: u_i can vanish like x|x| (the damping term), which Brent approaches slowly
-    return float(brentq(g, left, right, xtol=xtol, rtol=4 * _EPS, maxiter=500))
+def _first_root(g, left, right, xtol=4 * _EPS):
+    """The first time in [left, right] at which g turns negative, where g >= 0 at
+    ``left`` (checked there, or set there by a switch: a value below 0 is rounding)
+    and g < 0 at the check ``right`` that found the switch.
+
+    g is probed at _PROBES points first, so that of several sign changes the first
+    is taken: a component released at ``left`` may rise and come back, an update
+    turn inward and out again, within one interval. When g is zero at ``left`` and
+    already negative at the first probe, the probes zoom in towards ``left``
+    (_LEVELS times) before the switch is taken to be immediate, at ``left``.
+    ``right`` when no probe is negative (g(right) recomputed differs from the
+    check by rounding).
+    """
+    g_left = max(g(left), 0.0)
+    hi = right
+    for _ in range(_LEVELS):
+        t_prev, g_prev = left, g_left
+        for t in np.linspace(left, hi, _PROBES + 2)[1:]:
+            g_t = g(t)
+            if g_t < 0:
+                break
+            t_prev, g_prev = t, g_t
+        else:  # (only the first level can get here: hi is a negative probe after it)
+            return float(right)
+        if g_prev > 0:
+            # maxiter: u_i can vanish like x|x| (the damping term), which Brent approaches slowly
+            return float(brentq(g, t_prev, t, xtol=xtol, rtol=4 * _EPS, maxiter=500))
+        if t_prev > left:  # an exact zero at a probe, negative just after it
+            return float(t_prev)
+        hi = t  # zero at left, negative at the first probe: look closer to left
+    return float(left)

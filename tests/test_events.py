@@ -76,6 +76,52 @@ def test_a_touching_update_is_released_only_when_it_turns():
     np.testing.assert_allclose(sol.y[0], ((t - 1) ** 3 + 1) / 3, atol=1e-8)
 
 
+def test_a_release_between_sparse_outputs_is_found():
+    """u = (t-1.2)(1.7-t) from the bound, output only at 0 and 1.9: the held estimate
+    does not limit the steps, but the solver's stages see u turn inward. Released at
+    t = 1.2, a^(1.9) = x^2/4 - x^3/3 with x = 0.7, still above the bound."""
+    sol = solve_projected(lambda t, y: [(t - 1.2) * (1.7 - t)], (0.0, 1.9), [0.0], 0, ([0.0], None),
+                          t_eval=[0.0, 1.9], rtol=1e-9, atol=1e-11)
+    assert sol.status == 0 and [(s.kind, round(s.t, 9)) for s in sol.switches] == [("release", 1.2)]
+    np.testing.assert_allclose(sol.y[0], [0.0, 0.7**2 / 4 - 0.7**3 / 3], atol=1e-12)
+
+
+@pytest.mark.parametrize("d, n_out", [(0.1, 2), (0.1, 31), (0.01, 31), (0.01, 3001)])
+def test_released_and_stopped_again_within_one_interval(d, n_out):
+    """u = (t-1.2)(1.2+d-t) from the bound: released at 1.2, a^ rises while u > 0 and is
+    back on the bound at 1.2 + 1.5 d (where the integral of u from 1.2 is zero), held
+    from then on; also when both switches fall between two output times."""
+    t = np.linspace(0.0, 3.0, n_out)
+    sol = solve_projected(lambda t_, y: [(t_ - 1.2) * (1.2 + d - t_)], (0.0, 3.0), [0.0], 0,
+                          ([0.0], None), t_eval=t, rtol=1e-9, atol=1e-11)
+    assert sol.status == 0, sol.message
+    assert [s.kind for s in sol.switches] == ["release", "hold"]
+    np.testing.assert_allclose([s.t for s in sol.switches], [1.2, 1.2 + 1.5 * d], atol=1e-9)
+    x = np.clip(t - 1.2, 0.0, 1.5 * d)
+    np.testing.assert_allclose(sol.y[0], d * x**2 / 2 - x**3 / 3, atol=1e-12)
+
+
+def test_two_components_stopped_in_one_step_in_the_order_they_arrive():
+    """Constant updates (-1, -2) from (0.3, 0.4): both cross their bounds before the
+    first output time, 0.35; component 1 is stopped at t = 0.2, component 0 at 0.3,
+    each exactly on its bound."""
+    sol = solve_projected(lambda t, y: [-1.0, -2.0], (0.0, 1.0), [0.3, 0.4], 0, ([0.0, 0.0], None),
+                          t_eval=[0.0, 0.35, 1.0], rtol=1e-9, atol=1e-11)
+    assert [(s.i, s.kind) for s in sol.switches] == [(1, "hold"), (0, "hold")]
+    np.testing.assert_allclose([s.t for s in sol.switches], [0.2, 0.3], atol=1e-12)
+    assert np.array_equal(sol.y, [[0.3, 0.0, 0.0], [0.4, 0.0, 0.0]])
+
+
+def test_sliding_on_a_bound_is_reported_as_chattering():
+    """u = +1 on the bound and -1 above it: every release is followed at once by a new
+    stop (a sliding motion on the bound), and the cap on switches ends the run."""
+    sol = solve_projected(lambda t, y: [1.0 if y[0] <= 0.0 else -1.0], (0.0, 1.0), [0.0], 0,
+                          ([0.0], None), t_eval=np.linspace(0, 1, 11), rtol=1e-9, atol=1e-11,
+                          max_switches=50)
+    assert sol.status == -1 and "more than 50 times" in sol.message
+    assert {s.kind for s in sol.switches} == {"hold", "release"}
+
+
 def test_chattering_is_reported_not_looped():
     sol = solve_projected(lambda t, y: [np.cos(50 * t) - 0.1], (0.0, 10.0), [0.0], 0, ([0.0], None),
                           t_eval=np.linspace(0, 10, 11), rtol=1e-8, atol=1e-10, max_switches=20)
