@@ -63,7 +63,7 @@ def test_non_diagonal_P_can_violate_the_inequality():
     """Why the componentwise law needs a diagonal P: a counterexample."""
     P = np.array([[1.0, 0.5], [0.5, 1.0]])
     a_hat, u, lower = np.array([0.0, 1.0]), np.array([-1.0, 0.0]), np.array([0.0, -np.inf])
-    a = np.array([0.0, 2.0])                         # in the set
+    a = np.array([0.1, 2.0])                         # inside the set
     d = project(a_hat, u, lower) - u
     assert (a_hat - a) @ np.linalg.solve(P, d) > 0.0
 
