@@ -44,7 +44,7 @@ sphinx:
     html_context:
       default_mode: light  # without it sphinx-book-theme logs "invalid theme mode"
     html_static_path: [book/_static]
-    html_css_files: [print.css]  # the print layout (make pdf; a reader's own print too)
+    html_css_files: [armlib.css, print.css]  # compact checks; the print layout (make pdf; a reader's own print too)
     html_js_files: [print.js]
     # Self-contained pages: myst-nb would add require.js and the ipywidgets
     # embed manager from a CDN to every page whose notebook carries widget
