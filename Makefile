@@ -23,7 +23,7 @@ unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: book pdf print-pdf test unit lint nbval browser browser-site browser-pdf skipped-note chapter lab bench clean
+.PHONY: book pdf print-pdf test unit lint nbval unit-nbval browser browser-site browser-pdf skipped-note chapter lab bench clean
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -68,15 +68,19 @@ lint: $(STAMP)
 nbval: $(STAMP)
 	$(PY) -m pytest --nbval-lax notebooks/
 
+unit-nbval: unit
+	@$(MAKE) --no-print-directory nbval
+
 # nbval and the book build each execute every notebook in one kernel at a time:
-# run them side by side (2 cores). Then the PDF is printed beside the browser
+# run them side by side (2 cores), the unit tests first on nbval's core (the
+# book build takes about as long as the two). Then the PDF is printed beside the browser
 # tests that do not read it (mostly one core each); last, the tests of the PDF
 # and of the links (the front page links to the PDF), whether or not the
 # others passed.
 # Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
 PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
-test: unit lint
-	@$(MAKE) --no-print-directory -j2 --output-sync=target nbval book
+test: lint
+	@$(MAKE) --no-print-directory -j2 --output-sync=target unit-nbval book
 	@$(MAKE) --no-print-directory -j2 -k --output-sync=target browser-site $(PRINT); site=$$?; \
 	$(MAKE) --no-print-directory browser-pdf && exit $$site
 

@@ -10,10 +10,13 @@ tagged "slider-panel", focus the handle of its first slider, press ArrowRight,
 and require that the panel's PNG (its bytes, hashed in the page) changes
 within 2 s.
 
-The kernels run with ARMLIB_FRAMES=1, as in the book build, so the panel's
-output carries both renderings (the widget view and the precomputed HTML
-panel of ``armlib.frames``); JupyterLab must show the live widget only, with
-its PNG drawn at twice its CSS size.
+The chapters run as a student runs them, without precomputed frames; each
+live PNG must be drawn at twice its CSS size. One small extra notebook, run in
+the same JupyterLab, turns frames on (ARMLIB_FRAMES=1, as the book build does)
+before it shows a panel: its output must carry both renderings (the widget
+view and the precomputed HTML panel of ``armlib.frames``), and JupyterLab must
+show the live widget only. (Making frames for all four chapters here as well
+would only repeat, at about 20 s of CPU, what the book build does.)
 """
 
 from __future__ import annotations
@@ -43,6 +46,25 @@ LAB_SETTINGS = {
 }
 
 
+TWO_RENDERINGS = "two_renderings.ipynb"
+TWO_RENDERINGS_SOURCE = [
+    "import os\nos.environ['ARMLIB_FRAMES'] = '1'   # as the book build's kernels have it",
+    "import matplotlib.pyplot as plt\nfrom armlib.widgets import GainPanel, slider\n"
+    "fig, ax = plt.subplots(figsize=(3, 2))\nline, = ax.plot([0, 1], [0, 1])\nax.set_ylim(-5, 5)\n"
+    "def redraw(a):\n    line.set_ydata([0, a])\nplt.close(fig)",
+    "GainPanel(fig, redraw, a=slider(1.0, -4.0, 4.0, 1.0))",
+]
+
+
+def _two_renderings_notebook() -> dict:
+    """A notebook whose last cell (tagged slider-panel) shows a panel with frames turned on."""
+    cells = [{"cell_type": "code", "execution_count": None, "id": f"c{i}", "outputs": [], "source": src,
+              "metadata": {"tags": ["slider-panel"]} if i == len(TWO_RENDERINGS_SOURCE) - 1 else {}}
+             for i, src in enumerate(TWO_RENDERINGS_SOURCE)]
+    return {"cells": cells, "nbformat": 4, "nbformat_minor": 5,
+            "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}}
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -56,6 +78,7 @@ def lab(chromium, tmp_path_factory):
     work = tmp / "work"
     shutil.copytree(ROOT / "notebooks", work / "notebooks",
                     ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    (work / TWO_RENDERINGS).write_text(json.dumps(_two_renderings_notebook()))
     settings = tmp / "settings"
     for rel, value in LAB_SETTINGS.items():
         (settings / rel).parent.mkdir(parents=True, exist_ok=True)
@@ -64,8 +87,8 @@ def lab(chromium, tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}  # the kernel's inline backend
     env.update(PYTHONPATH=str(ROOT), JUPYTER_PATH=str(ROOT / ".venv" / "share" / "jupyter"),
                JUPYTER_CONFIG_DIR=str(tmp / "config"), JUPYTER_RUNTIME_DIR=str(tmp / "runtime"),
-               IPYTHONDIR=str(tmp / "ipython"), PYDEVD_DISABLE_FILE_VALIDATION="1",
-               ARMLIB_FRAMES="1")  # the output carries the precomputed panel too, as in the book
+               IPYTHONDIR=str(tmp / "ipython"), PYDEVD_DISABLE_FILE_VALIDATION="1")
+    env.pop("ARMLIB_FRAMES", None)  # as in `make lab`; the extra notebook turns frames on itself
     cmd = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}",
            f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={work}",
            "--LabApp.expose_app_in_browser=True", f"--LabApp.user_settings_dir={settings}",
@@ -175,6 +198,7 @@ def ran(browser, lab):
     page.goto(f"{base}/lab/workspaces/armlib-test?reset&token={token}", wait_until="domcontentloaded")
     _wait_loaded(page, "() => window.jupyterapp && jupyterapp.shell", 90, "JupyterLab to load")
     paths = {nb.stem: nb.relative_to(ROOT).as_posix() for nb in CHAPTERS}
+    paths["two_renderings"] = TWO_RENDERINGS
     t0 = time.monotonic()
     page.evaluate(OPEN_AND_RUN_JS, list(paths.values()))
     out, pending = {}, dict(paths)
@@ -212,11 +236,7 @@ def test_slider_redraws_the_panel(ran, notebook):
             raise AssertionError(f"{rel}: the slider panel (cell {index}) did not render its widgets "
                                  f"(page errors: {page_errors})") from exc
         page.wait_for_function("i => i.complete && i.naturalWidth > 0", arg=img.element_handle(), timeout=10000)
-        # one output, two renderings: the bundle holds the precomputed panel, JupyterLab shows the widget
-        outputs = page.evaluate(OUTPUTS_JS, rel)
-        assert any("application/vnd.jupyter.widget-view+json" in o["types"] and o["frames"] for o in outputs), \
-            f"{rel}: the panel's output does not carry both renderings: {outputs}"
-        assert cell.locator(".armlib-frames").count() == 0, f"{rel}: JupyterLab shows the precomputed panel"
+        assert cell.locator(".armlib-frames").count() == 0, f"{rel}: JupyterLab shows a precomputed panel"
         natural, shown = page.evaluate("i => [i.naturalWidth, i.getBoundingClientRect().width]", img.element_handle())
         assert natural >= 2 * shown - 1, f"{rel}: the live PNG is {natural} px wide for {shown:.0f} CSS px"
         before = page.evaluate(IMAGE_HASH_JS, img.element_handle())
@@ -242,5 +262,26 @@ def test_slider_redraws_the_panel(ran, notebook):
     finally:
         try:  # free the CPU for the next chapter's slider
             page.evaluate("p => window.__armlib[p].nb.sessionContext.shutdown()", rel)
+        except Exception:
+            pass
+
+
+def test_one_output_two_renderings(ran):
+    """With frames on, the panel's output carries the widget view and the precomputed
+    HTML panel; JupyterLab shows the live widget, not the precomputed panel."""
+    page, state, _, page_errors = ran["two_renderings"]
+    try:
+        assert state["done"] and state["ok"] and not state["errors"], f"{TWO_RENDERINGS}: {state}"
+        assert page.evaluate(MARK_PANEL_JS, TWO_RENDERINGS) >= 0
+        cell = page.locator("[data-armlib-test='slider-panel']")
+        cell.locator(".widget-slider .noUi-handle").first.wait_for(state="visible", timeout=20000)
+        outputs = page.evaluate(OUTPUTS_JS, TWO_RENDERINGS)
+        assert any("application/vnd.jupyter.widget-view+json" in o["types"] and o["frames"] for o in outputs), \
+            f"the panel's output does not carry both renderings: {outputs}"
+        assert cell.locator(".armlib-frames").count() == 0, "JupyterLab shows the precomputed panel"
+        assert cell.locator(".jp-OutputArea-output img").count() >= 1, "JupyterLab shows no live picture"
+    finally:
+        try:
+            page.evaluate("p => window.__armlib[p].nb.sessionContext.shutdown()", TWO_RENDERINGS)
         except Exception:
             pass
