@@ -307,18 +307,22 @@ class GainPanel:
         self.last_ms = (time.perf_counter() - t0) * 1e3
         self.updates += 1
 
+    def _set_quietly(self, values):
+        """Set the sliders to ``values`` without the update each change would fire."""
+        self._holding = True
+        try:
+            for name, v in values.items():
+                self.sliders[name].value = v
+        finally:
+            self._holding = False
+
     def _failed(self, values, exc, stage):
         self.invalidate()                        # a draw that raised may have left the canvas half done
         self.last_redraw_ms = self.last_png_ms = float("nan")
         msg = f"{_describe(values, self.sliders)}: {stage} failed: {type(exc).__name__}: {exc}"
         back = self._shown
         if back is not None and back != values:
-            self._holding = True
-            try:
-                for name, v in back.items():
-                    self.sliders[name].value = v
-            finally:
-                self._holding = False
+            self._set_quietly(back)
             try:
                 self.redraw_fn(**back)
                 self.image.value = self.png()
@@ -527,12 +531,7 @@ class GainPanel:
     def _restore(self, snapshot):
         """Put sliders, figure and picture back as they were at the snapshot."""
         values = snapshot[0]
-        self._holding = True
-        try:
-            for name, v in values.items():
-                self.sliders[name].value = v
-        finally:
-            self._holding = False
+        self._set_quietly(values)
         try:
             self._back_to(snapshot)
             png = self.png()
