@@ -16,11 +16,13 @@ J_e H^-1 H n = J_e n = 0 and likewise for J_2 (Khatib 1987). The joint
 damping, the posture spring and the null-space damper are optional, and so is
 the gravity compensation g(q) of the controller's model arm.
 
-The law is written once, in :meth:`TwoSpringImpedance._law`, with operations
-that numpy arrays and sympy matrices share; :mod:`armlib.fast` runs the same
-lines on symbols and fuses the torque into the simulator's right-hand side,
-and :meth:`TwoSpringImpedance.linearisation` differentiates them on complex
-numbers (complex step).
+The law is written once, in :func:`two_spring_law` (which
+:meth:`TwoSpringImpedance._law` calls), with operations that numpy arrays and
+sympy matrices share; :mod:`armlib.fast` runs the same lines on symbols and
+fuses the torque into the simulator's right-hand side,
+:meth:`TwoSpringImpedance.linearisation` differentiates them on complex
+numbers (complex step), and the chapter runs them on generic symbols to check
+its proofs.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import sympy as sp
 from . import symbolic
 from .checks import flag, spd_matrix, vector
 
-__all__ = ["TwoSpringImpedance"]
+__all__ = ["TwoSpringImpedance", "self_motion_direction", "two_spring_law"]
 
 
 # ----------------------------------------------------------------------------
@@ -137,6 +139,41 @@ def _null_space_torque(J_e, H, tau_0):
     return Hw * (_scalar(w.T @ tau_0) / _scalar(w.T @ Hw))
 
 
+def _forces(q, dq, arm, G):
+    """(F_e, F_2, J_e, J_2) of eq:p1-forces; numpy or sympy alike."""
+    x_e, x_2, J_e, J_2 = arm.points(q)
+    F_e = G["K_pe"] @ (x_e - G["x_ed"]) + G["K_de"] @ (J_e @ dq)
+    F_2 = G["K_p2"] @ (x_2 - G["x_2d"]) + G["K_d2"] @ (J_2 @ dq)
+    return F_e, F_2, J_e, J_2
+
+
+def two_spring_law(q, dq, arm, G, gravity: bool = False):
+    """tau of eq:p1-law (+ eq:p1-fix, eq:p1-posture): the law, written once.
+
+    ``arm`` gives ``points(q)`` = (x_e, x_2, J_e, J_2), and ``H(q)``, ``g(q)``
+    where the posture term or ``gravity`` need them; ``G`` holds the targets
+    ``x_ed``, ``x_2d`` and the gains ``K_pe``, ``K_de``, ``K_p2``, ``K_d2``,
+    and optionally ``K_q``, ``K_n`` with ``q_0``, ``D_n`` (a term is present
+    when its key is). Nothing is checked here: :class:`TwoSpringImpedance`
+    validates its inputs and calls this on numbers; the same lines run on
+    complex numbers and on sympy matrices (numeric or generic symbols).
+    """
+    F_e, F_2, J_e, J_2 = _forces(q, dq, arm, G)
+    tau = -(J_e.T @ F_e) - J_2.T @ F_2
+    if "K_q" in G:
+        tau = tau - G["K_q"] @ dq
+    if "K_n" in G or "D_n" in G:
+        tau_0 = 0 * dq
+        if "K_n" in G:
+            tau_0 = tau_0 - G["K_n"] @ (q - G["q_0"])
+        if "D_n" in G:
+            tau_0 = tau_0 - G["D_n"] @ dq
+        tau = tau + _null_space_torque(J_e, arm.H(q), tau_0)
+    if gravity:
+        tau = tau + arm.g(q)
+    return tau
+
+
 # ----------------------------------------------------------------------------
 class TwoSpringImpedance:
     """tau = g(q) - J_e^T F_e - J_2^T F_2 - K_q q' + N^T (-K_n (q - q_0) - D_n q').
@@ -210,31 +247,11 @@ class TwoSpringImpedance:
         return (self.n, self.gain_names, self.gravity, _parameters(self.model))
 
     # -- the law ----------------------------------------------------------------
-    @staticmethod
-    def _forces(q, dq, arm, G):
-        """(F_e, F_2, J_e, J_2) of eq:p1-forces; numpy or sympy alike."""
-        x_e, x_2, J_e, J_2 = arm.points(q)
-        F_e = G["K_pe"] @ (x_e - G["x_ed"]) + G["K_de"] @ (J_e @ dq)
-        F_2 = G["K_p2"] @ (x_2 - G["x_2d"]) + G["K_d2"] @ (J_2 @ dq)
-        return F_e, F_2, J_e, J_2
+    _forces = staticmethod(_forces)
 
     def _law(self, q, dq, arm, G):
-        """tau of eq:p1-law (+ eq:p1-fix, eq:p1-posture), from ``arm``'s kinematics and the
-        gains ``G``, passed in so that the same lines run on numbers and on symbols."""
-        F_e, F_2, J_e, J_2 = self._forces(q, dq, arm, G)
-        tau = -(J_e.T @ F_e) - J_2.T @ F_2
-        if "K_q" in G:
-            tau = tau - G["K_q"] @ dq
-        if "K_n" in G or "D_n" in G:
-            tau_0 = 0 * dq
-            if "K_n" in G:
-                tau_0 = tau_0 - G["K_n"] @ (q - G["q_0"])
-            if "D_n" in G:
-                tau_0 = tau_0 - G["D_n"] @ dq
-            tau = tau + _null_space_torque(J_e, arm.H(q), tau_0)
-        if self.gravity:
-            tau = tau + arm.g(q)
-        return tau
+        """tau of eq:p1-law (+ eq:p1-fix, eq:p1-posture): :func:`two_spring_law`."""
+        return two_spring_law(q, dq, arm, G, self.gravity)
 
     def __call__(self, t, q, dq, z, ref):
         return self._law(q, dq, self._num, self.gains), z

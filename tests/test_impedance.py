@@ -2,10 +2,12 @@
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from armlib import PlanarArm, simulate
 from armlib.fast import compile_closed_loop
-from armlib.impedance import TwoSpringImpedance, self_motion_direction
+from armlib.impedance import TwoSpringImpedance, self_motion_direction, two_spring_law
+from armlib.symbolic import matrix_symbols, vector_symbols
 from armlib.lyapunov import derivative_mismatch, max_increase
 
 L = np.array([1.0, 0.8, 0.6, 0.4])
@@ -67,6 +69,29 @@ def test_the_law_is_the_written_out_formula(name, plant, ctrl, rng):
         tau, z = ctrl(0.0, q, dq, ctrl.z0, None)
         np.testing.assert_allclose(tau, written_out(ctrl, q, dq), rtol=1e-10, atol=1e-10)
         assert z.shape == (0,)
+
+
+class _GenericPoints:
+    """x_e, x_2, J_e, J_2 as given sympy matrices: what two_spring_law reads of an arm."""
+
+    def __init__(self, *points):
+        self._points = points
+
+    def points(self, q):
+        return self._points
+
+
+def test_the_law_runs_on_generic_symbols():
+    """two_spring_law on free symbols (any J_e, J_2, gains, K_q) is eq:p1-law + eq:p1-fix."""
+    xe, x2, xed, x2d = (vector_symbols(n, 2) for n in ("xe", "x2", "xed", "x2d"))
+    Je, J2, v = matrix_symbols("Je", 2, 4), matrix_symbols("J2", 2, 4), vector_symbols("v", 4)
+    G = dict(x_ed=xed, x_2d=x2d, K_q=matrix_symbols("Kq", 4),
+             **{k: matrix_symbols(k, 2) for k in ("K_pe", "K_de", "K_p2", "K_d2")})
+    tau = two_spring_law(None, v, _GenericPoints(xe, x2, Je, J2), G)
+    F_e = G["K_pe"] * (xe - xed) + G["K_de"] * Je * v
+    F_2 = G["K_p2"] * (x2 - x2d) + G["K_d2"] * J2 * v
+    assert isinstance(tau, sp.MatrixBase)
+    assert (tau - (-Je.T * F_e - J2.T * F_2 - G["K_q"] * v)).expand() == sp.zeros(4, 1)
 
 
 @pytest.mark.parametrize("name, plant, ctrl", CASES, ids=IDS)
