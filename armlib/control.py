@@ -91,6 +91,18 @@ class _SlidingAdaptive:
         da = -(G["P"] @ (Y.T @ s))
         return tau, da
 
+    def law(self, q, dq, a_hat, ref, regressor, G):
+        """The law, ``_law``, on values of the caller's choosing: the lines the
+        simulator runs, for example on generic sympy symbols in a proof check.
+
+        ``regressor(q, dq, q'_r, q''_r)`` returns Y and ``G`` maps
+        :attr:`gain_names` to the gains.
+        """
+        missing = [name for name in self.gain_names if name not in G]
+        if missing:
+            raise ValueError(f"G must hold the gains {self.gain_names}, missing {missing}")
+        return self._law(q, dq, a_hat, ref, regressor, G)
+
     def nominal(self, t, q, dq, z, ref):
         """(tau, u): the law with the nominal update u = -P Y^T s, not projected.
 

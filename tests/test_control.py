@@ -78,3 +78,44 @@ def test_fixed_estimate_when_not_adapting():
     r = simulate(arm, ctrl, 3.0, q_d0, dq_d0, reference=ref, n_out=31)
     np.testing.assert_array_equal(r.a_hat[-1], arm.a)
     assert np.abs(r.q_tilde).max() < 1e-6  # exact model, s(0) = 0: perfect tracking
+
+
+def test_law_on_numbers_is_the_controller_and_on_symbols_the_formula(rng):
+    """AdaptivePD.law runs the simulator's lines: on numbers it equals a call of
+    the controller, on sympy symbols it is tau = Y a^ - K_d q~' - K_p q~ with
+    q'_r = q'_d - Lambda q~ and a^' = -P Y^T s (eq:adaptive-pd)."""
+    import pytest
+    import sympy as sp
+
+    arm = TwoLinkArm()
+    ctrl = AdaptivePD(arm, 3.0, K_p=np.diag([30.0, 20.0]), K_d=10.0, P=0.5)
+    q, dq, a_hat = rng.normal(size=2), rng.normal(size=2), rng.normal(size=5)
+    ref = tuple(rng.normal(size=2) for _ in range(3))
+    tau, da = ctrl.law(q, dq, a_hat, ref, arm.regressor, ctrl.gains)
+    tau_c, da_c = ctrl(0.0, q, dq, a_hat, ref)
+    np.testing.assert_array_equal(tau, tau_c)
+    np.testing.assert_array_equal(da, da_c)
+
+    lam = sp.Symbol("lambda")
+    qs, dqs, qd, dqd, ddqd = (sp.Matrix(sp.symbols(f"{n}1:3")) for n in
+                              ("q", "dq", "qd", "dqd", "ddqd"))
+    Ys = sp.Matrix(2, 3, sp.symbols("y1:7"))
+    ah = sp.Matrix(sp.symbols("ah1:4"))
+    Kp, Kd = (sp.Matrix(2, 2, sp.symbols(f"{n}1:5")) for n in ("kp", "kd"))
+    P = sp.Matrix(3, 3, sp.symbols("p1:10"))
+    seen = []
+
+    def regressor(q_, dq_, dqr, ddqr):
+        seen.append((dqr, ddqr))
+        return Ys
+
+    G = {"Lambda": lam * sp.eye(2), "P": P, "K_p": Kp, "K_d": Kd}
+    tau_s, da_s = ctrl.law(qs, dqs, ah, (qd, dqd, ddqd), regressor, G)
+    qt, dqt = qs - qd, dqs - dqd
+    assert (tau_s - (Ys * ah - Kd * dqt - Kp * qt)).expand() == sp.zeros(2, 1)
+    assert (da_s + P * Ys.T * (dqt + lam * qt)).expand() == sp.zeros(3, 1)
+    dqr, ddqr = seen[0]
+    assert (dqr - (dqd - lam * qt)).expand() == sp.zeros(2, 1)
+    assert (ddqr - (ddqd - lam * dqt)).expand() == sp.zeros(2, 1)
+    with pytest.raises(ValueError, match="missing \\['K_d'\\]"):
+        ctrl.law(q, dq, a_hat, ref, arm.regressor, {"Lambda": 1, "P": 1, "K_p": 1})
