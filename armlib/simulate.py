@@ -312,6 +312,10 @@ def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, project
                           rtol=rtol, atol=atol, max_step=max_step)
             except ArithmeticError as exc:  # in the solver's own arithmetic (its error estimate)
                 raise watch.stop("non-finite", f"{method}: {type(exc).__name__}: {exc}") from exc
+            except ValueError as exc:  # BDF and Radau factor a Jacobian that a NaN has reached
+                if str(exc) != "array must not contain infs or NaNs":
+                    raise
+                raise watch.stop("non-finite", f"{method}: {exc}") from exc
             if sol.status != 0 or sol.t.shape[0] != t_eval.shape[0]:
                 raise watch.stop("solver", f"{method}: {sol.message}")
             t_grid, X, nfev = sol.t, sol.y.T, int(sol.nfev)

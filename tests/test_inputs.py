@@ -389,7 +389,7 @@ def no_warnings():
     assert not seen, [f"{w.category.__name__}: {w.message}" for w in seen]
 
 
-@pytest.mark.parametrize("method", ["odeint", "RK45"])
+@pytest.mark.parametrize("method", ["odeint", "RK45", "BDF"])   # BDF: the NaN reaches its Jacobian
 @pytest.mark.parametrize("piece", ["controller", "disturbance"])
 def test_nan_is_reported_where_the_state_went_bad(piece, method, no_warnings):
     """Case 3 of issue 18: the time is the last time the state was finite (it said 20.1 s of 10 s)."""
