@@ -53,7 +53,15 @@ def real_array(name: str, x) -> np.ndarray:
             raise ValueError(_not_real(name, x)) from exc
     elif arr.dtype.kind not in "iuf":  # bool, complex, strings, dates, records
         raise ValueError(_not_real(name, x))
+    elif isinstance(x, (list, tuple)) and _holds_bool(x):  # [True, 0] is an int array to numpy
+        raise ValueError(_not_real(name, x))
     return arr.astype(float, copy=False)
+
+
+def _holds_bool(x) -> bool:
+    """Whether a nest of lists and tuples holds a bool (numpy reads [True, 0.5] as [1.0, 0.5])."""
+    return any(isinstance(e, (bool, np.bool_)) or (isinstance(e, (list, tuple)) and _holds_bool(e))
+               for e in x)
 
 
 def vector(name: str, x, n: int | None = None) -> np.ndarray:

@@ -42,6 +42,7 @@ def test_pendulum_rejects_bad_parameters():
 
 
 NOT_REAL = [None, True, np.True_, "1", "10", b"1", 1j, np.complex128(1.0), [1, "a"], [1j, 0], [True, False],
+            [True, 0], [1.0, True], (np.True_, 2), [[1, 0], [True, 1]],   # numpy: int or float arrays
             [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True],
             [sp.Integer(1), None],
             [sp.Integer(1), sp.I], sp.Symbol("x"), sp.I]
