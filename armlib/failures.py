@@ -144,9 +144,12 @@ def report(stop, t_final, method, pieces, x0) -> SimulationError:
     elif stop.reason in ("max_nfev", "max_seconds") and method == "sampled":
         detail += (" (a sampled loop: four evaluations per RK4 step of at most Sensor.max_step); "
                    f"try a lower rate, a larger max_step, a shorter run, or a larger {stop.reason}")
+    elif stop.reason in ("max_nfev", "max_seconds") and big:  # the solver chased the blow-up
+        detail += f" (method {method!r})"
     elif stop.reason in ("max_nfev", "max_seconds"):
+        other = " or ".join(f"method={m!r}" for m in ("odeint", "Radau") if m != method)
         detail += (f" (method {method!r}): the loop is stiff for this method or the run is long; "
-                   f"try method='odeint' or 'Radau', smaller gains, or a larger {stop.reason}")
+                   f"try {other}, smaller gains, or a larger {stop.reason}")
     if big:
         return SimulationError(t_ok, t_final, f"the state blew up: {size}; {detail}", "blow-up", q, dq)
     return SimulationError(t_ok, t_final, f"{detail}; {size}", stop.reason, q, dq)

@@ -484,6 +484,22 @@ def test_a_stiff_run_stops_at_the_work_cap(method, gains, plant, no_warnings):
     assert "work cap: 20000 evaluations" in str(err) and "max_nfev" in str(err) and method in str(err)
 
 
+def test_the_work_cap_advice_fits_the_run(no_warnings):
+    """A loop that blows up while the solver chases it says so, without calling it stiff; a capped
+    run is never told to try the method it already uses."""
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, lambda t, q, dq, z, r: (200.0 * q, z), 10.0, [0.1, 0.0], max_nfev=20_000)
+    err = info.value
+    assert err.reason == "blow-up" and "the state blew up" in str(err) and "max_nfev" in str(err)
+    assert "stiff" not in str(err) and "try method" not in str(err)
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=ref, max_nfev=500)
+    err = info.value
+    assert err.reason == "max_nfev" and "(method 'odeint')" in str(err)
+    assert "try method='Radau'," in str(err) and "method='odeint' or" not in str(err)
+
+
 def test_the_wall_time_cap(no_warnings):
     arm, ref = TwoLinkArm(), Trajectory.problem2()
     with pytest.raises(SimulationError) as info:
