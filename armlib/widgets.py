@@ -56,17 +56,24 @@ __all__ = ["GainPanel", "slider", "log_slider", "steady_ylim"]
 _KEPT_BACKGROUNDS = 6
 
 
+#: the label at its own width: JupyterLab's default (80 px) cuts "k [N m s/rad]" to "k [N m s/..."
+LABEL_STYLE = {"description_width": "initial"}
+
+
 def slider(value, min, max, step=None, description=None, **kw):
-    """A FloatSlider that reports only finished moves (``continuous_update=False``)."""
+    """A FloatSlider that reports only finished moves (``continuous_update=False``), its label
+    never cut (:data:`LABEL_STYLE`, unless ``style`` is given)."""
     step = (max - min) / 100 if step is None else step
+    kw.setdefault("style", dict(LABEL_STYLE))
     return widgets.FloatSlider(value=value, min=min, max=max, step=step, description=description or "",
                                continuous_update=False, readout_format=".3g", **kw)
 
 
 def log_slider(value, min, max, description=None, **kw):
-    """A FloatLogSlider between min and max (both > 0)."""
+    """A FloatLogSlider between min and max (both > 0), its label never cut, as :func:`slider`'s."""
     if not 0 < min < max:
         raise ValueError(f"log_slider needs 0 < min < max, got min={min}, max={max}")
+    kw.setdefault("style", dict(LABEL_STYLE))
     return widgets.FloatLogSlider(value=value, base=10, min=math.log10(min), max=math.log10(max),
                                   step=0.05, description=description or "", continuous_update=False,
                                   readout_format=".3g", **kw)

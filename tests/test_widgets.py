@@ -334,3 +334,13 @@ def test_arrow_moves_step_up_then_below_the_start():
             p.arrow_moves("k", 0)
     finally:
         plt.close(fig)
+
+
+def test_slider_labels_are_never_cut():
+    """Issue 18, case 19: JupyterLab gives a label 80 px and cuts the rest ("lambda [1..."); P4's
+    "k [N m s/rad]" and P2's "k_D [N m s/rad]" are wider (85 and 102 px in Chromium here). The
+    panel's sliders take the label's own width; a style of one's own is kept."""
+    for s in (slider(1.0, 0.0, 2.0, description="k [N m s/rad]"),
+              log_slider(10.0, 1.0, 100.0, description="k_D [N m s/rad]")):
+        assert s.style.description_width == "initial"
+    assert slider(1.0, 0.0, 2.0, style={"description_width": "120px"}).style.description_width == "120px"
