@@ -20,6 +20,8 @@ __all__ = ["SimulationError", "BLOW_UP"]
 
 #: a state this far from the reference (rad, rad/s) when the solver stops has blown up
 BLOW_UP = (1e2, 1e4)
+#: a reference this large (rad, rad/s) where a run stops is named in the error: it may not be finite
+LARGE_REFERENCE = (1e1, 1e3)
 
 
 class SimulationError(RuntimeError):
@@ -130,12 +132,18 @@ def report(stop, t_final, method, pieces, x0) -> SimulationError:
     try:
         with np.errstate(all="ignore"):
             q_d, dq_d, _ = ref_at(t_ok)
+        tracked = True
     except Exception:  # no reference (or one that is the problem): measure from the start, at rest
-        q_d, dq_d = x0[:n], np.zeros(n)
+        q_d, dq_d, tracked = x0[:n], np.zeros(n), False
     with np.errstate(all="ignore"):
         size_q, size_dq = np.linalg.norm(q - q_d), np.linalg.norm(dq - dq_d)
+        ref_q, ref_dq = np.linalg.norm(q_d), np.linalg.norm(dq_d)
     big = not (size_q <= BLOW_UP[0] and size_dq <= BLOW_UP[1])
     size = f"|q| = {np.linalg.norm(q):.3g} rad, |q'| = {np.linalg.norm(dq):.3g} rad/s at t = {t_ok:.6g} s"
+    if tracked and not (ref_q <= LARGE_REFERENCE[0] and ref_dq <= LARGE_REFERENCE[1]):
+        # a reference singular between two output times (1/(t - 0.5), tan t) passes simulate's check
+        size += (f", where the reference is at |q_d| = {ref_q:.3g} rad, |q'_d| = {ref_dq:.3g} rad/s "
+                 f"(is it finite on [0, {t_final:g}] s?)")
     detail = stop.detail
     if stop.reason == "non-finite" and stop.t_bad is not None:
         what = culprit(stop.t_bad, stop.x_bad, pieces)

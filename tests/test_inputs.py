@@ -313,6 +313,23 @@ def test_a_reference_that_is_not_finite_is_reported_as_such():
         simulate(arm, ctrl, 2.0, [0, 0], reference=Custom(), n_out=21)
 
 
+@pytest.mark.parametrize("exprs, t_final", [(["1/(t - 0.5)", "0"], 1.0), (["tan(t)", "0"], 2.0)])
+def test_a_reference_singular_between_output_times_is_named(exprs, t_final, no_warnings):
+    """Case 14: a reference finite on the output grid but not between two of its points passes the
+    check on the grid; the run stalls there, and the error gives the reference's size at that time."""
+    arm = TwoLinkArm()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), t_final, [0, 0], reference=Trajectory(exprs),
+                 n_out=10)
+    err = info.value
+    assert err.t_reached < t_final and "where the reference is at |q_d| = " in str(err)
+    assert f"(is it finite on [0, {t_final:g}] s?)" in str(err)
+    with pytest.raises(SimulationError) as info:   # a loop that fails on a tame reference: no such remark
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=Trajectory.problem2(),
+                 max_nfev=500)
+    assert "reference is at" not in str(info.value)
+
+
 def test_trajectory_rejects_foreign_symbols():
     with pytest.raises(ValueError, match=r"exprs\[0\] = x may depend only on the time t, but it also has x"):
         Trajectory([sp.Symbol("x")])
