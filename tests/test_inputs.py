@@ -42,6 +42,7 @@ def test_pendulum_rejects_bad_parameters():
 
 
 NOT_REAL = [None, True, np.True_, "1", "10", b"1", 1j, np.complex128(1.0), [1, "a"], [1j, 0], [True, False],
+            [True, 0], [1.0, True], (np.True_, 2), [[1, 0], [True, 1]],   # numpy: int or float arrays
             [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True],
             [sp.Integer(1), None],
             [sp.Integer(1), sp.I], sp.Symbol("x"), sp.I]
@@ -312,6 +313,23 @@ def test_a_reference_that_is_not_finite_is_reported_as_such():
         simulate(arm, ctrl, 2.0, [0, 0], reference=Custom(), n_out=21)
 
 
+@pytest.mark.parametrize("exprs, t_final", [(["1/(t - 0.5)", "0"], 1.0), (["tan(t)", "0"], 2.0)])
+def test_a_reference_singular_between_output_times_is_named(exprs, t_final, no_warnings):
+    """Case 14: a reference finite on the output grid but not between two of its points passes the
+    check on the grid; the run stalls there, and the error gives the reference's size at that time."""
+    arm = TwoLinkArm()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), t_final, [0, 0], reference=Trajectory(exprs),
+                 n_out=10)
+    err = info.value
+    assert err.t_reached < t_final and "where the reference is at |q_d| = " in str(err)
+    assert f"(is it finite on [0, {t_final:g}] s?)" in str(err)
+    with pytest.raises(SimulationError) as info:   # a loop that fails on a tame reference: no such remark
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=Trajectory.problem2(),
+                 max_nfev=500)
+    assert "reference is at" not in str(info.value)
+
+
 def test_trajectory_rejects_foreign_symbols():
     with pytest.raises(ValueError, match=r"exprs\[0\] = x may depend only on the time t, but it also has x"):
         Trajectory([sp.Symbol("x")])
@@ -389,7 +407,7 @@ def no_warnings():
     assert not seen, [f"{w.category.__name__}: {w.message}" for w in seen]
 
 
-@pytest.mark.parametrize("method", ["odeint", "RK45"])
+@pytest.mark.parametrize("method", ["odeint", "RK45", "BDF"])   # BDF: the NaN reaches its Jacobian
 @pytest.mark.parametrize("piece", ["controller", "disturbance"])
 def test_nan_is_reported_where_the_state_went_bad(piece, method, no_warnings):
     """Case 3 of issue 18: the time is the last time the state was finite (it said 20.1 s of 10 s)."""
@@ -481,6 +499,22 @@ def test_a_stiff_run_stops_at_the_work_cap(method, gains, plant, no_warnings):
     err = info.value
     assert err.reason == "max_nfev" and err.t_reached < 1.0
     assert "work cap: 20000 evaluations" in str(err) and "max_nfev" in str(err) and method in str(err)
+
+
+def test_the_work_cap_advice_fits_the_run(no_warnings):
+    """A loop that blows up while the solver chases it says so, without calling it stiff; a capped
+    run is never told to try the method it already uses."""
+    arm, ref = TwoLinkArm(), Trajectory.problem2()
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, lambda t, q, dq, z, r: (200.0 * q, z), 10.0, [0.1, 0.0], max_nfev=20_000)
+    err = info.value
+    assert err.reason == "blow-up" and "the state blew up" in str(err) and "max_nfev" in str(err)
+    assert "stiff" not in str(err) and "try method" not in str(err)
+    with pytest.raises(SimulationError) as info:
+        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=ref, max_nfev=500)
+    err = info.value
+    assert err.reason == "max_nfev" and "(method 'odeint')" in str(err)
+    assert "try method='Radau'," in str(err) and "method='odeint' or" not in str(err)
 
 
 def test_the_wall_time_cap(no_warnings):
