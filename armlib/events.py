@@ -45,6 +45,7 @@ _EPS = np.finfo(float).eps
 _RELEASE_XTOL = 1e-12
 _PROBES = 8  # interior probes of the interval in which a switch is sought
 _LEVELS = 4  # how often the probes zoom in towards a switch that looks immediate
+_RETRIES = 4  # how often a step that stops a component just released is tried again, shorter
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
     switches: list[Switch] = []
     stuck = 0  # switches in a row at one instant
     h_last = None  # the last accepted step size
+    retries = 0  # of the step after a release, see below
 
     def done(status, message):
         return ProjectedSolution(t_eval, out, status, message, calls[0], switches)
@@ -192,6 +194,17 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
                 if solver.status == "finished":
                     return done(0, "The solver successfully reached the end of the integration interval.")
         t_s, i, kind, side = event
+        # a component stopped at the very instant it was released (where its update
+        # turned inward) is the step's interpolation error, not a switch: a loose rtol
+        # lets RK45's or Radau's dense output dip below the bound just after the
+        # release. The step is tried again, 16 times shorter, up to _RETRIES times.
+        last_sw = switches[-1] if switches else None
+        if (kind == "hold" and t_s == t0 and retries < _RETRIES and last_sw is not None
+                and (last_sw.t, last_sw.i, last_sw.kind) == (t0, i, "release")):
+            retries += 1
+            h_last = (t_new - t_old) / 16
+            continue
+        retries = 0
         m = int(np.searchsorted(t_eval, t_s, side="right"))
         if m > k:
             out[:, k:m] = sol(t_eval[k:m])

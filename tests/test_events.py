@@ -173,6 +173,18 @@ def test_problem4_transient_fused_generic_and_methods_agree():
         assert np.min(r.a_hat - LOWER) >= -1e-10 and np.abs(r.q - tight.q).max() < 1e-5
 
 
+@pytest.mark.parametrize("method", ["RK23", "RK45", "Radau", "BDF", "LSODA"])
+def test_problem4_transient_at_a_loose_tolerance_with_every_method(method):
+    """At rtol 1e-5, RK45's and Radau's dense output dipped below the bound just
+    after a release, and the run stopped ("switched 7 times without advancing"):
+    the step is now retried shorter. Every method switches as DOP853 does."""
+    ref_sw = [(s.i, s.kind) for s in _transient(8.0, method="DOP853", rtol=1e-10,
+                                                 atol=1e-12).extra["switches"]]
+    r = _transient(8.0, method=method, rtol=1e-5, atol=1e-7)
+    assert max(_excursion(a, LOWER, None) for a in r.a_hat) <= 1e-10
+    assert [(s.i, s.kind) for s in r.extra["switches"]] == ref_sw
+
+
 def test_simulate_rejects_odeint_for_a_projected_law():
     with pytest.raises(ValueError, match="method.*'odeint'"):
         _transient(method="odeint")
