@@ -227,6 +227,11 @@ def test_static_panel(browser, site, notebook):
         default_file = _disk(site_dir(), default_src)
         if not np_equal(_pixels(default_file.read_bytes()), _pixels(live_png)):
             problems.append("the default frame is not the live panel's PNG (the executed notebook's image)")
+        # every position a reader can reach shows a figure: the live range holds no failing gains
+        failed = {k: f["error"] for k, f in data["frames"].items() if "error" in f}
+        if failed:
+            problems.append(f"{len(failed)} of {len(data['frames'])} frames failed, e.g. "
+                            + "; ".join(f"positions ({k}): {e}" for k, e in list(failed.items())[:3]))
         assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
         # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
