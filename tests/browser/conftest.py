@@ -72,3 +72,25 @@ def screenshots_dir() -> pathlib.Path:
         shutil.rmtree(out)
     out.mkdir(parents=True)
     return out
+
+
+#: lines the tests report (page heights, visible code lines, page counts): printed
+#: in a section of the terminal summary, so that `make test`'s log shows them
+#: although pytest captures the output of passing tests
+MEASURED: list[str] = []
+
+
+@pytest.fixture(scope="session")
+def report():
+    """``report(line)``: print ``line`` now and in the summary's "measured" section."""
+    def add(line: str):
+        print(line)
+        MEASURED.append(line)
+    return add
+
+
+def pytest_terminal_summary(terminalreporter):
+    if MEASURED:
+        terminalreporter.section("measured")
+        for line in MEASURED:
+            terminalreporter.write_line(line)

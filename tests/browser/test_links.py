@@ -50,7 +50,7 @@ def pages():
     return out
 
 
-def test_internal_links_resolve(pages):
+def test_internal_links_resolve(pages, report):
     root = site_dir()
     broken, checked = [], 0
     for rel, page in sorted(pages.items()):
@@ -71,7 +71,7 @@ def test_internal_links_resolve(pages):
                 ids = pages[target].ids if target in pages else set()
                 if frag not in ids:
                     broken.append(f"{rel}: {href} (no id {frag!r} on {target})")
-    print(f"{checked} internal links on {len(pages)} pages")
+    report(f"{checked} internal links on {len(pages)} pages")
     assert checked > 100, f"only {checked} internal links found: is the site built?"
     assert not broken, f"{len(broken)} broken internal links:\n  " + "\n  ".join(broken[:40])
 

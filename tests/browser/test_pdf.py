@@ -67,14 +67,14 @@ def pdf():
 
 
 @pytest.fixture(scope="module")
-def pages(pdf) -> list[str]:
+def pages(pdf, report) -> list[str]:
     """The text of each page (pdftotext, pages split at form feeds)."""
     text = _run("pdftotext", "-enc", "UTF-8", str(pdf), "-").split("\f")
     if text and not text[-1].strip():
         text = text[:-1]
     n = int(re.search(r"^Pages:\s+(\d+)", _run("pdfinfo", str(pdf)), re.M).group(1))
     assert len(text) == n, f"pdftotext gave {len(text)} pages, pdfinfo {n}"
-    print(f"\n{pdf}: {n} pages")
+    report(f"{pdf}: {n} pages, {pdf.stat().st_size / 1e6:.1f} MB")
     return text
 
 
@@ -229,10 +229,10 @@ def ink(pdf, page: int) -> float:
     return sum(1 for v in pixels if v < 160) / (w * h)
 
 
-def test_pages_render_and_are_not_blank(pdf, chapters):
+def test_pages_render_and_are_not_blank(pdf, chapters, report):
     sample = {1: "first page"} | {first: doc for doc, (_, first, _) in chapters.items()}
     amounts = {p: ink(pdf, p) for p in sample}
-    print("ink: " + ", ".join(f"page {p} ({sample[p]}) {v:.1%}" for p, v in amounts.items()))
+    report("ink: " + ", ".join(f"page {p} ({sample[p]}) {v:.1%}" for p, v in amounts.items()))
     blank = [f"page {p} ({sample[p]}): {v:.2%} dark" for p, v in amounts.items() if v < MIN_INK]
     assert not blank, "blank pages:\n  " + "\n  ".join(blank)
 
@@ -302,7 +302,7 @@ class _HiddenInputCells(html.parser.HTMLParser):
             self.cells[-1]["printed"][-1] += data
 
 
-def test_collapsed_code_stays_collapsed_and_its_verdict_prints(pdf, pages):
+def test_collapsed_code_stays_collapsed_and_its_verdict_prints(pdf, pages, report):
     single = site_dir().parent / "singlehtml" / f"{toc_pages()[0]}.html"
     if not single.is_file():
         pytest.fail(f"no {single}: run `make pdf`")
@@ -324,7 +324,7 @@ def test_collapsed_code_stays_collapsed_and_its_verdict_prints(pdf, pages):
             verdicts += bool(first)
             if first and re.sub(r"\s+", "", first) not in text:
                 problems.append(f"the verdict line of a collapsed check is missing: {first[:70]!r}")
-    print(f"{len(parser.cells)} collapsed cells, {verdicts} printed verdict lines")
+    report(f"{len(parser.cells)} collapsed cells, {verdicts} printed verdict lines")
     assert not problems, "\n  ".join(["collapsed cells in the PDF:"] + problems)
 
 
@@ -340,9 +340,9 @@ def _link_dests(pdf) -> tuple[list[str], list[str]]:
     return internal, uris
 
 
-def test_internal_links_work(pdf, dests):
+def test_internal_links_work(pdf, dests, report):
     internal, uris = _link_dests(pdf)
-    print(f"{len(internal)} links inside the PDF, {len(uris)} to other sites")
+    report(f"{len(internal)} links inside the PDF, {len(uris)} to other sites")
     assert len(internal) >= 50, f"only {len(internal)} internal links in the PDF (equations, theorems, figures)"
     missing = sorted({d for d in internal if d not in dests})
     assert not missing, f"links to destinations the PDF lacks: {missing[:20]}"

@@ -16,8 +16,8 @@ written for. Checked there:
   then the solution (one or more sections), then "The draft answer, checked",
   "Beyond the problem" and, last, "Gain sliders".
 
-Every page's height and count of visible code lines is printed (``-s`` or the
-captured output of a failure shows them).
+Every page's height and count of visible code lines is reported: in the
+"measured" section of pytest's summary (tests/browser/conftest.py).
 """
 
 from __future__ import annotations
@@ -80,12 +80,12 @@ def _measure(browser, site, docs):
 
 
 @pytest.fixture(scope="module")
-def reading(browser, site):
-    """docname -> the measurements of READING_JS for every chapter, printed."""
+def reading(browser, site, report):
+    """docname -> the measurements of READING_JS for every chapter, reported."""
     out = _measure(browser, site, CHAPTERS)
     for doc, r in out.items():
-        print(f"{doc}: {r['height']} px tall at {VIEWPORT['width']} px, {r['codeLines']} visible code lines "
-              f"in {r['blocks']} blocks, 'Answer in brief' at {r['answerTop']} px")
+        report(f"{doc}: {r['height']} px tall at {VIEWPORT['width']} px, {r['codeLines']} visible code lines "
+               f"in {r['blocks']} blocks, 'Answer in brief' at {r['answerTop']} px")
     return out
 
 

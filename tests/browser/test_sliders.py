@@ -217,7 +217,7 @@ def ran(browser, lab):
 
 @pytest.mark.skipif(not CHAPTERS, reason="no chapter notebooks in _toc.yml")
 @pytest.mark.parametrize("notebook", CHAPTERS, ids=lambda p: p.stem)
-def test_slider_redraws_the_panel(ran, notebook):
+def test_slider_redraws_the_panel(ran, notebook, report):
     page, state, run_s, page_errors = ran[notebook.stem]
     rel = notebook.relative_to(ROOT).as_posix()
     try:
@@ -257,8 +257,8 @@ def test_slider_redraws_the_panel(ran, notebook):
         assert value_after != value_before, f"{rel}: ArrowRight did not move the slider ({value_before})"
         assert after != before, (f"{rel}: the panel image did not change within {CHANGE_WITHIN_S} s "
                                  f"of moving the slider {value_before} -> {value_after}")
-        print(f"{notebook.stem}: all cells ran in {run_s:.1f} s (chapters in parallel), slider "
-              f"{value_before} -> {value_after}, new image after {elapsed * 1e3:.0f} ms")
+        report(f"{notebook.stem}: all cells ran in {run_s:.1f} s (chapters in parallel), slider "
+               f"{value_before} -> {value_after}, new image after {elapsed * 1e3:.0f} ms")
     finally:
         try:  # free the CPU for the next chapter's slider
             page.evaluate("p => window.__armlib[p].nb.sessionContext.shutdown()", rel)

@@ -169,7 +169,7 @@ def _disk(root: pathlib.Path, url: str) -> pathlib.Path:
 
 @pytest.mark.skipif(not CHAPTERS, reason="no chapter notebooks in _toc.yml")
 @pytest.mark.parametrize("notebook", CHAPTERS, ids=lambda p: p.stem)
-def test_static_panel(browser, site, notebook):
+def test_static_panel(browser, site, notebook, report):
     live, live_png = live_panel(notebook)
     docname = notebook.relative_to(ROOT).with_suffix("").as_posix()
     ctx = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
@@ -298,10 +298,10 @@ def test_static_panel(browser, site, notebook):
         frames_weight = sum(f.stat().st_size for f in frame_files)
         shared = sum(_disk(root, u).stat().st_size for u in set(requests)
                      if urlsplit(u).hostname == "127.0.0.1" and "/_static/" in u and _disk(root, u).exists())
-        print(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
-              f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
-              f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
-              f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
+        report(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
+               f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
+               f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
+               f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
         assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
     finally:
         ctx.close()
