@@ -3,6 +3,8 @@
 # make print-pdf: only the PDF, from the last make book (refused if a source changed since)
 # make test : unit tests, nbval over every notebook, the book and its PDF, then the browser and PDF tests
 # make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
+# make browser-lab LAB_CHAPTERS=p2,p4: only the live sliders in JupyterLab, for those chapters (all if empty)
+# make screenshots: a full-page screenshot of every built page into _build/screenshots/
 # make lint : ruff over notebooks/ (code lines within 76 characters, pyflakes)
 # make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors; its config is .chapter-p2.yml while it builds)
 # make lab  : JupyterLab on notebooks/, for the gain sliders; saves no outputs (lab/jupyter_server_config.py);
@@ -23,11 +25,18 @@ unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: book pdf print-pdf test unit lint nbval unit-nbval browser browser-site browser-pdf skipped-note chapter lab bench clean
+.PHONY: book pdf print-pdf test unit lint nbval unit-nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
 
+# The pinned stack through uv: on 2 cores pip takes over 2 minutes to unpack and
+# byte-compile it, uv a few seconds (same versions: requirements.txt pins the
+# direct dependencies, and both resolve the rest from the same index). Where uv
+# cannot be had, pip does it, without byte-compiling everything up front.
+UV_VERSION := 0.13.15
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	{ $(PY) -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION) && \
+	  $(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.txt; } || \
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -79,19 +88,35 @@ unit-nbval: unit
 # others passed.
 # Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
 PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
+# The live-slider test in JupyterLab runs every chapter again (about three
+# minutes of CPU for four): make test runs it on TEST_LAB_CHAPTERS, beside the
+# small notebook that checks the two renderings; make browser runs it on all.
+TEST_LAB_CHAPTERS := p1
 test: lint
 	@$(MAKE) --no-print-directory -j2 --output-sync=target unit-nbval book
-	@$(MAKE) --no-print-directory -j2 -k --output-sync=target browser-site $(PRINT); site=$$?; \
+	@$(MAKE) --no-print-directory -j2 -k --output-sync=target browser-pages $(PRINT) \
+	    browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS); site=$$?; \
 	$(MAKE) --no-print-directory browser-pdf && exit $$site
 
 BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
 PDF_TESTS := tests/browser/test_pdf.py tests/browser/test_links.py
+LAB_TEST := tests/browser/test_sliders.py
+LAB_CHAPTERS ?=
 browser: $(STAMP)
-	$(BROWSER_TESTS) tests/browser
+	LAB_CHAPTERS=$(LAB_CHAPTERS) $(BROWSER_TESTS) tests/browser
 	@$(MAKE) --no-print-directory skipped-note
 
-browser-site: $(STAMP)
-	$(BROWSER_TESTS) tests/browser $(addprefix --ignore=,$(PDF_TESTS))
+# the built site's pages (reading, rendering, static sliders), and the live sliders
+browser-site: browser-pages browser-lab
+browser-pages: $(STAMP)
+	$(BROWSER_TESTS) tests/browser $(addprefix --ignore=,$(PDF_TESTS) $(LAB_TEST))
+
+browser-lab: $(STAMP)
+	LAB_CHAPTERS=$(LAB_CHAPTERS) $(BROWSER_TESTS) $(LAB_TEST)
+
+# full-page screenshots of every page of the built book into _build/screenshots/
+screenshots: $(STAMP)
+	ARMLIB_SCREENSHOTS=1 $(BROWSER_TESTS) tests/browser/test_pages.py -k self_contained
 
 browser-pdf: $(STAMP)
 	$(BROWSER_TESTS) $(PDF_TESTS)
