@@ -4,12 +4,13 @@ For each page in _toc.yml: no console errors, no request to any host but the
 test's own server, every math element rendered by the bundled MathJax and no
 raw TeX left in the visible text, every image loaded; a chapter's slider
 panel is the precomputed one, with its note. Problem 1 also carries its
-animation, which must play. A full-page screenshot of each page goes to
-_build/screenshots/.
+animation, which must play. With ARMLIB_SCREENSHOTS=1 (``make screenshots``)
+a full-page screenshot of each page goes to _build/screenshots/.
 """
 
 from __future__ import annotations
 
+import os
 import re
 from urllib.parse import urlsplit
 
@@ -18,6 +19,7 @@ import pytest
 from booksite import configured_repository, toc_pages
 
 PAGES = toc_pages()
+SCREENSHOTS = os.environ.get("ARMLIB_SCREENSHOTS") == "1"
 
 # visible prose must not contain TeX delimiters or control words once MathJax ran
 RAW_TEX = re.compile(r"\$\$|\\\[|\\\]|\\\(|\\\)|\\[A-Za-z]{2,}|\$[^$\s][^$]*\$")
@@ -105,7 +107,8 @@ def test_page_is_self_contained_and_rendered(load, site, screenshots_dir, docnam
     images = page.evaluate(IMAGES_JS)
     math = page.evaluate(MATH_JS)
     texts = page.evaluate(TEXT_NODES_JS)
-    page.screenshot(path=str(screenshots_dir / (docname.replace("/", "__") + ".png")), full_page=True)
+    if SCREENSHOTS:   # a full-page PNG of a 15,000 px page costs seconds of CPU: on request
+        page.screenshot(path=str(screenshots_dir / (docname.replace("/", "__") + ".png")), full_page=True)
 
     problems = []
     problems += [f"console error: {m}" for m in log["console"]]

@@ -2,9 +2,10 @@
 
 The test starts its own JupyterLab (token, 127.0.0.1, --allow-root as root) on
 a copy of notebooks/ in a temporary folder, with autosave off, so the chapters
-in the working tree are never written. Every chapter in _toc.yml is opened in
-one JupyterLab page and all of them run all cells at once (no cell may raise):
-two cores then finish the four chapters in about the time of two.
+in the working tree are never written. Every chapter in _toc.yml (or those
+LAB_CHAPTERS names: ``make test`` runs one, ``make browser`` all four, which
+costs about three minutes of CPU) is opened in one JupyterLab page and all of
+them run all cells at once (no cell may raise).
 Then, one chapter at a time on an otherwise idle kernel set: find the cell
 tagged "slider-panel", focus the handle of its first slider, press ArrowRight,
 and require that the panel's PNG (its bytes, hashed in the page) changes
@@ -35,7 +36,11 @@ import pytest
 
 from booksite import ROOT, chapter_notebooks
 
-CHAPTERS = chapter_notebooks()
+# LAB_CHAPTERS=p1,p3 runs only those chapters here (`make test` runs one, to stay
+# within its time budget on 2 cores; `make browser` runs every chapter)
+_LAB = [c for c in os.environ.get("LAB_CHAPTERS", "").split(",") if c]
+CHAPTERS = [nb for nb in chapter_notebooks()
+            if not _LAB or any(nb.stem.startswith(c + "_") for c in _LAB)]
 RUN_ALL_TIMEOUT_S = 240
 CHANGE_WITHIN_S = 2.0
 
