@@ -247,8 +247,6 @@ class TwoSpringImpedance:
         return (self.n, self.gain_names, self.gravity, _parameters(self.model))
 
     # -- the law ----------------------------------------------------------------
-    _forces = staticmethod(_forces)
-
     def _law(self, q, dq, arm, G):
         """tau of eq:p1-law (+ eq:p1-fix, eq:p1-posture): :func:`two_spring_law`."""
         return two_spring_law(q, dq, arm, G, self.gravity)
@@ -264,7 +262,7 @@ class TwoSpringImpedance:
     def forces(self, q, dq):
         """(F_e, F_2) at one state (eq:p1-forces)."""
         q, dq = vector("q", q, self.n), vector("dq", dq, self.n)
-        return self._forces(q, dq, self._num, self.gains)[:2]
+        return _forces(q, dq, self._num, self.gains)[:2]
 
     def _trajectory(self, Q, name="Q"):
         Q = np.atleast_2d(np.asarray(Q, dtype=float))

@@ -1,6 +1,8 @@
 """The adaptive laws and the simulator, on the Problem 2 closed loop."""
 
 import numpy as np
+import pytest
+import sympy as sp
 
 from armlib import AdaptivePD, AdaptiveTracking, TwoLinkArm, Trajectory, simulate
 from armlib.lyapunov import derivative_mismatch, max_increase
@@ -84,9 +86,6 @@ def test_law_on_numbers_is_the_controller_and_on_symbols_the_formula(rng):
     """AdaptivePD.law runs the simulator's lines: on numbers it equals a call of
     the controller, on sympy symbols it is tau = Y a^ - K_d q~' - K_p q~ with
     q'_r = q'_d - Lambda q~ and a^' = -P Y^T s (eq:adaptive-pd)."""
-    import pytest
-    import sympy as sp
-
     arm = TwoLinkArm()
     ctrl = AdaptivePD(arm, 3.0, K_p=np.diag([30.0, 20.0]), K_d=10.0, P=0.5)
     q, dq, a_hat = rng.normal(size=2), rng.normal(size=2), rng.normal(size=5)
