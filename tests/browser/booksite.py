@@ -38,13 +38,14 @@ def toc_pages() -> list[str]:
     return pages
 
 
-def chapter_notebooks() -> list[pathlib.Path]:
+def chapter_notebooks(env: str = "CHAPTERS") -> list[pathlib.Path]:
     """The chapters in _toc.yml that are notebooks and exist.
 
     ``CHAPTERS=p2,p3`` keeps only those (for a ``make chapter`` build,
-    tested with ``BOOK_HTML=_build/chapter-p2/_build/html``).
+    tested with ``BOOK_HTML=_build/chapter-p2/_build/html``); ``env`` names
+    another variable read the same way (the live-slider test's LAB_CHAPTERS).
     """
-    keep = [c for c in os.environ.get("CHAPTERS", "").split(",") if c]
+    keep = [c for c in os.environ.get(env, "").split(",") if c]
     return [ROOT / f"{p}.ipynb" for p in toc_pages() if (ROOT / f"{p}.ipynb").exists()
             and (not keep or any(pathlib.PurePosixPath(p).name.startswith(c + "_") for c in keep))]
 

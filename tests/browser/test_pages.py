@@ -102,13 +102,14 @@ def load(browser, site):
 
 
 @pytest.mark.parametrize("docname", PAGES)
-def test_page_is_self_contained_and_rendered(load, site, screenshots_dir, docname):
+def test_page_is_self_contained_and_rendered(load, site, request, docname):
     page, log = load(docname)
     images = page.evaluate(IMAGES_JS)
     math = page.evaluate(MATH_JS)
     texts = page.evaluate(TEXT_NODES_JS)
     if SCREENSHOTS:   # a full-page PNG of a 15,000 px page costs seconds of CPU: on request
-        page.screenshot(path=str(screenshots_dir / (docname.replace("/", "__") + ".png")), full_page=True)
+        shots = request.getfixturevalue("screenshots_dir")   # emptied once, only when asked for
+        page.screenshot(path=str(shots / (docname.replace("/", "__") + ".png")), full_page=True)
 
     problems = []
     problems += [f"console error: {m}" for m in log["console"]]

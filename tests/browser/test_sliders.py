@@ -38,9 +38,7 @@ from booksite import ROOT, chapter_notebooks
 
 # LAB_CHAPTERS=p1,p3 runs only those chapters here (`make test` runs one, to stay
 # within its time budget on 2 cores; `make browser` runs every chapter)
-_LAB = [c for c in os.environ.get("LAB_CHAPTERS", "").split(",") if c]
-CHAPTERS = [nb for nb in chapter_notebooks()
-            if not _LAB or any(nb.stem.startswith(c + "_") for c in _LAB)]
+CHAPTERS = [nb for nb in chapter_notebooks() if nb in chapter_notebooks("LAB_CHAPTERS")]
 RUN_ALL_TIMEOUT_S = 240
 CHANGE_WITHIN_S = 2.0
 
