@@ -1,7 +1,7 @@
 # make book : build the HTML book into _build/html (executes every notebook)
 # make pdf  : the HTML book, then the whole book as one PDF: _build/pdf/book.pdf, also _build/html/book.pdf
 # make print-pdf: only the PDF, from the last make book (refused if a source changed since)
-# make test : unit tests, nbval over every notebook, the book and its PDF, then the browser and PDF tests
+# make test : unit tests, nbval over every notebook (the book is built from nbval's run: each notebook runs once), the PDF, the browser and PDF tests
 # make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
 # make browser-lab LAB_CHAPTERS=p2,p4: only the live sliders in JupyterLab, for those chapters (all if empty)
 # make screenshots: a full-page screenshot of every built page into _build/screenshots/
@@ -25,7 +25,7 @@ unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: book pdf print-pdf test unit lint nbval unit-nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
+.PHONY: book pdf print-pdf test test-steps test-unit test-nbval-a test-nbval-b test-book test-pages test-print test-lab test-pdf-tests nbval-keep book-from-nbval unit lint nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
 
 # The pinned stack through uv: on 2 cores pip takes over 2 minutes to unpack and
 # byte-compile it, uv a few seconds (same versions: requirements.txt pins the
@@ -77,26 +77,67 @@ lint: $(STAMP)
 nbval: $(STAMP)
 	$(PY) -m pytest --nbval-lax notebooks/
 
-unit-nbval: unit
-	@$(MAKE) --no-print-directory nbval
+# make test's nbval keeps what it ran (tests/nbval_cache.py): each notebook whose
+# every cell passed, with its outputs and widget state, goes to $(KEPT); the
+# book is then built from that run (book-from-nbval), so no notebook runs
+# twice. nbval-keep NB="p1 p4" runs those chapters (all if NB is empty), with
+# the precomputed frames on (ARMLIB_FRAMES=1), as the book's kernels have them.
+KEPT := _build/nbval
+NB ?=
+nbval-keep: $(STAMP)
+	@mkdir -p $(KEPT) && test -f $(KEPT)/.start || touch $(KEPT)/.start
+	ARMLIB_FRAMES=1 $(PY) -m pytest --nbval-lax -p tests.nbval_cache --nbval-keep=$(KEPT) \
+	    $(if $(strip $(NB)),$(foreach c,$(NB),$(wildcard notebooks/$(c)_*.ipynb)),notebooks/)
 
-# nbval and the book build each execute every notebook in one kernel at a time:
-# run them side by side (2 cores), the unit tests first on nbval's core (the
-# book build takes about as long as the two). Then the PDF is printed beside the browser
-# tests that do not read it (mostly one core each); last, the tests of the PDF
-# and of the links (the front page links to the PDF), whether or not the
-# others passed.
+# The book from the kept run, with execute_notebooks: cache on a jupyter-cache
+# made from it afresh. Refused when a source (armlib included) has changed
+# since that run began (its outputs would be stale) or a chapter has no kept
+# run (its nbval failed); `make book` alone always executes.
+KEPT_CONFIG := .book-from-nbval.yml
+book-from-nbval: $(STAMP)
+	@test -f $(KEPT)/.start || { echo "book-from-nbval: no kept nbval run in $(KEPT) (make test makes one)" >&2; exit 1; }
+	@changed=$$(find $(BOOK_SOURCES) -newer $(KEPT)/.start -type f ! -name '*.pyc' \
+	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
+	test -z "$$changed" || { echo "book-from-nbval: changed since the nbval run began (its outputs would be stale; run make book):" $$changed >&2; exit 1; }
+	rm -rf _build/html _build/jupyter_execute _build/.doctrees $(KEPT)-cache
+	touch -r $(KEPT)/.start _build/.book-start
+	$(PY) tests/nbval_cache.py $(KEPT) $(KEPT)-cache
+	@trap 'rm -f $(KEPT_CONFIG)' EXIT; \
+	$(PY) -c 'import sys, yaml; c = yaml.safe_load(open("_config.yml")); \
+	    c["execute"].update(execute_notebooks="cache", cache=sys.argv[2]); yaml.safe_dump(c, open(sys.argv[1], "w"))' \
+	    $(KEPT_CONFIG) $(KEPT)-cache && \
+	$(VENV)/bin/jupyter-book build . --config $(KEPT_CONFIG) --warningiserror --nitpick --keep-going 2>&1 | tee $(KEPT)/book.log; \
+	test "$${PIPESTATUS[0]}" -eq 0 || exit 1; \
+	! grep -F "Executing notebook" $(KEPT)/book.log || { echo "book-from-nbval: a notebook was executed again (not matched in the cache)" >&2; exit 1; }
+	@# in cache mode myst-nb writes jupyter_execute/ without the outputs: the kept runs are the executed notebooks
+	cd $(KEPT) && find notebooks -name '*.ipynb' -exec cp {} ../jupyter_execute/{} \;
+
+# make test: every step once, as one graph on 2 cores (make -j2 keeps both
+# busy): nbval in two jobs of two chapters (about equal time) -> the book from
+# their run -> the page tests and the PDF print -> the PDF tests; the unit
+# tests and the live-slider test in JupyterLab fill the gaps. -k: every step
+# whose inputs exist runs, whether or not others failed.
 # Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
 PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
 # The live-slider test in JupyterLab runs every chapter again (about three
 # minutes of CPU for four): make test runs it on TEST_LAB_CHAPTERS, beside the
 # small notebook that checks the two renderings; make browser runs it on all.
 TEST_LAB_CHAPTERS := p1
+TEST_NBVAL_A := p2 p3
+TEST_NBVAL_B := p1 p4
 test: lint
-	@$(MAKE) --no-print-directory -j2 --output-sync=target unit-nbval book
-	@$(MAKE) --no-print-directory -j2 -k --output-sync=target browser-pages $(PRINT) \
-	    browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS); site=$$?; \
-	$(MAKE) --no-print-directory browser-pdf && exit $$site
+	rm -rf $(KEPT) && mkdir -p $(KEPT) && touch $(KEPT)/.start
+	@$(MAKE) --no-print-directory -j2 -k --output-sync=target test-steps
+
+test-steps: test-nbval-a test-nbval-b test-book test-print test-pages test-unit test-lab test-pdf-tests
+test-nbval-a: ; @$(MAKE) --no-print-directory nbval-keep NB="$(TEST_NBVAL_A)"
+test-nbval-b: ; @$(MAKE) --no-print-directory nbval-keep NB="$(TEST_NBVAL_B)"
+test-book: test-nbval-a test-nbval-b ; @$(MAKE) --no-print-directory book-from-nbval
+test-print: test-book ; @$(if $(PRINT),$(MAKE) --no-print-directory print-pdf,true)
+test-pages: test-book ; @$(MAKE) --no-print-directory browser-pages
+test-unit: ; @$(MAKE) --no-print-directory unit
+test-lab: ; @$(MAKE) --no-print-directory browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS)
+test-pdf-tests: test-print ; @$(MAKE) --no-print-directory browser-pdf
 
 BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
 PDF_TESTS := tests/browser/test_pdf.py tests/browser/test_links.py

@@ -12,6 +12,15 @@ LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking
                "--disable-dev-shm-usage"]
 
 
+#: the window the built pages are read in by the tests: the width README's reading conventions are written for
+VIEWPORT = {"width": 1280, "height": 900}
+
+
+def short_url(url: str, n: int = 100) -> str:
+    """``url``, cut to ``n`` characters for a message (a data: URI can be megabytes)."""
+    return url if len(url) <= n else url[:n] + "..."
+
+
 def site_dir() -> pathlib.Path:
     return pathlib.Path(os.environ.get("BOOK_HTML", ROOT / "_build" / "html")).resolve()
 

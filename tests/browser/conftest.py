@@ -19,7 +19,7 @@ import threading
 import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from booksite import CHROMIUM, LAUNCH_ARGS, site_dir  # noqa: E402
+from booksite import CHROMIUM, LAUNCH_ARGS, VIEWPORT, short_url, site_dir  # noqa: E402
 
 if os.environ.get("ARMLIB_BROWSER") != "1":
     # `pytest tests` collects nothing here; `make browser` opts in
@@ -62,6 +62,44 @@ def site(chromium):
     yield f"http://127.0.0.1:{server.server_address[1]}"
     server.shutdown()
     server.server_close()
+
+
+@pytest.fixture(scope="session")
+def opened(browser, site):
+    """``opened(docname)``: the built page, loaded once per session and shared by the tests.
+
+    A chapter page costs seconds of CPU to load (MathJax typesets hundreds of
+    formulas), and three test modules read each one. The page is opened at
+    1280 x 900 with every console error, request and failed response recorded
+    from the start in ``log``; the call returns ``(page, log)`` once MathJax
+    has typeset and the network is idle. A test that changes the page (moves
+    a slider, plays the animation) puts it back as it was.
+    """
+    ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
+    pages = {}
+
+    def _open(docname):
+        if docname in pages:
+            return pages[docname]
+        page = ctx.new_page()
+        log = {"console": [], "requests": [], "failed": []}
+        page.on("console", lambda m: log["console"].append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: log["console"].append(f"uncaught: {e}"))
+        page.on("request", lambda r: log["requests"].append(r.url))
+        page.on("requestfailed", lambda r: log["failed"].append(f"{short_url(r.url)}: {r.failure}"))
+        page.on("response", lambda r: log["failed"].append(f"{short_url(r.url)}: HTTP {r.status}")
+                if r.status >= 400 else None)
+        page.goto(f"{site}/{docname}.html", wait_until="load")
+        # MathJax typesets after load; wait for its startup promise when it is on the page
+        page.wait_for_function("() => !document.querySelector('.math') || "
+                               "(window.MathJax && MathJax.startup && MathJax.startup.promise)", timeout=15000)
+        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
+        page.wait_for_load_state("networkidle")
+        pages[docname] = (page, log)
+        return pages[docname]
+
+    yield _open
+    ctx.close()
 
 
 @pytest.fixture(scope="session")

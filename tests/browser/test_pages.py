@@ -16,7 +16,7 @@ from urllib.parse import urlsplit
 
 import pytest
 
-from booksite import configured_repository, toc_pages
+from booksite import configured_repository, short_url as _short, toc_pages
 
 PAGES = toc_pages()
 SCREENSHOTS = os.environ.get("ARMLIB_SCREENSHOTS") == "1"
@@ -68,37 +68,10 @@ CHAPTER_JS = """async () => {
 }"""
 
 
-def _short(url: str, n: int = 100) -> str:
-    return url if len(url) <= n else url[:n] + "..."
-
-
 @pytest.fixture
-def load(browser, site):
-    """Open a page with every console error, request and failed response recorded."""
-    contexts = []
-
-    def _load(docname):
-        ctx = browser.new_context(viewport={"width": 1400, "height": 1000}, service_workers="block")
-        contexts.append(ctx)
-        page = ctx.new_page()
-        log = {"console": [], "requests": [], "failed": []}
-        page.on("console", lambda m: log["console"].append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: log["console"].append(f"uncaught: {e}"))
-        page.on("request", lambda r: log["requests"].append(r.url))
-        page.on("requestfailed", lambda r: log["failed"].append(f"{_short(r.url)}: {r.failure}"))
-        page.on("response", lambda r: log["failed"].append(f"{_short(r.url)}: HTTP {r.status}")
-                if r.status >= 400 else None)
-        page.goto(f"{site}/{docname}.html", wait_until="load")
-        # MathJax typesets after load; wait for its startup promise when it is on the page
-        page.wait_for_function("() => !document.querySelector('.math') || "
-                               "(window.MathJax && MathJax.startup && MathJax.startup.promise)", timeout=15000)
-        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
-        page.wait_for_load_state("networkidle")
-        return page, log
-
-    yield _load
-    for ctx in contexts:
-        ctx.close()
+def load(opened):
+    """``load(docname)``: the shared page (conftest ``opened``) and its log since it opened."""
+    return opened
 
 
 @pytest.mark.parametrize("docname", PAGES)
@@ -163,4 +136,5 @@ def test_problem1_has_its_animation(load):
     assert page.evaluate("i => i.naturalWidth", img.element_handle()) > 0, "Problem 1: animation frame not drawn"
     anim.first.locator("button[title='Play']").click()
     page.wait_for_function("([i, s]) => i.src !== s", arg=[img.element_handle(), first], timeout=5000)
+    anim.first.locator("button[title='Pause']").click()     # the page is shared: stop the timer
     assert not log["console"], f"Problem 1: console errors while playing: {log['console']}"

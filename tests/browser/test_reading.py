@@ -24,9 +24,8 @@ from __future__ import annotations
 
 import pytest
 
-from booksite import chapter_notebooks, placeholder_links, toc_pages
+from booksite import VIEWPORT, chapter_notebooks, placeholder_links, toc_pages
 
-VIEWPORT = {"width": 1280, "height": 900}
 ANSWER_WITHIN_PX = 1800
 MAX_VISIBLE_CODE_LINES = 150
 MAX_PAGE_HEIGHT_PX = 15000
@@ -64,25 +63,15 @@ READING_JS = """() => {
 }"""
 
 
-def _measure(browser, site, docs):
-    """docname -> the measurements of READING_JS, each page opened once."""
-    ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
-    out = {}
-    for doc in docs:
-        page = ctx.new_page()
-        page.goto(f"{site}/{doc}.html", wait_until="load")
-        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
-        page.wait_for_load_state("networkidle")
-        out[doc] = page.evaluate(READING_JS)
-        page.close()
-    ctx.close()
-    return out
+def _measure(opened, docs):
+    """docname -> the measurements of READING_JS, on the shared pages (conftest ``opened``, 1280 x 900)."""
+    return {doc: opened(doc)[0].evaluate(READING_JS) for doc in docs}
 
 
 @pytest.fixture(scope="module")
-def reading(browser, site, report):
+def reading(opened, report):
     """docname -> the measurements of READING_JS for every chapter, reported."""
-    out = _measure(browser, site, CHAPTERS)
+    out = _measure(opened, CHAPTERS)
     for doc, r in out.items():
         report(f"{doc}: {r['height']} px tall at {VIEWPORT['width']} px, {r['codeLines']} visible code lines "
                f"in {r['blocks']} blocks, 'Answer in brief' at {r['answerTop']} px")
@@ -109,9 +98,9 @@ def test_chapter_reads_answer_first(reading, doc):
 
 
 @pytest.mark.parametrize("doc", OTHER_PAGES)
-def test_other_pages_have_no_wide_code(browser, site, doc):
+def test_other_pages_have_no_wide_code(opened, doc):
     """The front page, notation, lemmas and references: no code block scrolls sideways either."""
-    r = _measure(browser, site, [doc])[doc]
+    r = _measure(opened, [doc])[doc]
     wide = [f"{w['kind']} code block {w['over']} px wider than its box: {w['longest']!r}" for w in r["wide"]]
     assert not wide, f"{doc}:\n  " + "\n  ".join(wide)
 

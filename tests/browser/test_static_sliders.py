@@ -169,142 +169,134 @@ def _disk(root: pathlib.Path, url: str) -> pathlib.Path:
 
 @pytest.mark.skipif(not CHAPTERS, reason="no chapter notebooks in _toc.yml")
 @pytest.mark.parametrize("notebook", CHAPTERS, ids=lambda p: p.stem)
-def test_static_panel(browser, site, notebook, report):
+def test_static_panel(opened, site, notebook, report):
     live, live_png = live_panel(notebook)
     docname = notebook.relative_to(ROOT).with_suffix("").as_posix()
-    ctx = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
-    page = ctx.new_page()
-    console, requests = [], []
-    page.on("console", lambda m: console.append(m.text) if m.type == "error" else None)
-    page.on("pageerror", lambda e: console.append(f"uncaught: {e}"))
-    page.on("request", lambda r: requests.append(r.url))
+    page, log = opened(docname)       # shared with the other page tests; loaded, MathJax done
+    console, requests = log["console"], log["requests"]
     url = f"{site}/{docname}.html"
-    try:
-        page.goto(url, wait_until="load")
-        info = page.evaluate(PANEL_JS)
-        assert info["panels"] == 1, f"{docname}: {info['panels']} precomputed panels in the slider-panel cell"
-        assert info["widgetScripts"] == 0, f"{docname}: the widget view is rendered too"
-        page.locator(".cell.tag_slider-panel .armlib-frames").scroll_into_view_if_needed()
-        page.wait_for_load_state("networkidle")
-        # a reader's keypress meets an idle page: MathJax has typeset, the frames have arrived
-        page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; "
-                      "await new Promise(r => requestIdleCallback(r, {timeout: 2000})); }")
-        info = page.evaluate(PANEL_JS)
-        data, inputs = info["data"], info["inputs"]
-        problems = []
-        if not info["ready"]:
-            problems.append("armlib_frames.js did not set up the panel")
-        note = info["note"]
-        if "precomputed" not in note.lower() or "\n" in note or len(note) > 300:
-            problems.append(f"the note is not one line saying the frames are precomputed: {note!r}")
+    info = page.evaluate(PANEL_JS)
+    assert info["panels"] == 1, f"{docname}: {info['panels']} precomputed panels in the slider-panel cell"
+    assert info["widgetScripts"] == 0, f"{docname}: the widget view is rendered too"
+    page.locator(".cell.tag_slider-panel .armlib-frames").scroll_into_view_if_needed()
+    page.wait_for_load_state("networkidle")
+    # a reader's keypress meets an idle page: MathJax has typeset, the frames have arrived
+    page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; "
+                  "await new Promise(r => requestIdleCallback(r, {timeout: 2000})); }")
+    info = page.evaluate(PANEL_JS)
+    data, inputs = info["data"], info["inputs"]
+    problems = []
+    if not info["ready"]:
+        problems.append("armlib_frames.js did not set up the panel")
+    note = info["note"]
+    if "precomputed" not in note.lower() or "\n" in note or len(note) > 300:
+        problems.append(f"the note is not one line saying the frames are precomputed: {note!r}")
 
-        # one range control per live slider, over the live range, default included
-        if len(inputs) != len(live):
-            problems.append(f"{len(inputs)} range controls for {len(live)} live sliders")
-        for inp, s, sl in zip(inputs, live, data["sliders"]):
-            texts, n = sl["texts"], inp["max"] - inp["min"] + 1
-            name = s["label"]
-            if inp["type"] != "range" or inp["disabled"] or inp["step"] != "1":
-                problems.append(f"{name}: control {inp}")
-            if inp["label"] != name:
-                problems.append(f"{name}: labelled {inp['label']!r}")
-            if n < MIN_POSITIONS or len(texts) != n:
-                problems.append(f"{name}: {n} positions ({len(texts)} readouts), want >= {MIN_POSITIONS}")
-            if not (_close(texts[0], s["min"]) and _close(texts[-1], s["max"])):
-                problems.append(f"{name}: positions {texts[0]} .. {texts[-1]}, "
-                                f"live range {s['min']} .. {s['max']}")
-            if inp["value"] != sl["default"] or not _close(inp["readout"], s["value"]):
-                problems.append(f"{name}: starts at position {inp['value']} ({inp['readout']}), "
-                                f"live default {s['value']}")
-        # the default picture, at 2x or more
-        defaults = [sl["default"] for sl in data["sliders"]]
-        default_src = _abs(url, _frame_src(data, defaults))
-        if info["src"] != default_src:
-            problems.append(f"the picture on load is {info['src']}, not the default frame {default_src}")
-        if not info["complete"] or info["naturalWidth"] < 2 * info["widthAttr"]:
-            problems.append(f"default picture {info['naturalWidth']} px wide for {info['widthAttr']} CSS px")
-        # ... and it has the pixels of the live panel's PNG at the end of the build's run
-        default_file = _disk(site_dir(), default_src)
-        if not np_equal(_pixels(default_file.read_bytes()), _pixels(live_png)):
-            problems.append("the default frame is not the live panel's PNG (the executed notebook's image)")
-        # every position a reader can reach shows a figure: the live range holds no failing gains
-        failed = {k: f["error"] for k, f in data["frames"].items() if "error" in f}
-        if failed:
-            problems.append(f"{len(failed)} of {len(data['frames'])} frames failed, e.g. "
-                            + "; ".join(f"positions ({k}): {e}" for k, e in list(failed.items())[:3]))
-        assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
+    # one range control per live slider, over the live range, default included
+    if len(inputs) != len(live):
+        problems.append(f"{len(inputs)} range controls for {len(live)} live sliders")
+    for inp, s, sl in zip(inputs, live, data["sliders"]):
+        texts, n = sl["texts"], inp["max"] - inp["min"] + 1
+        name = s["label"]
+        if inp["type"] != "range" or inp["disabled"] or inp["step"] != "1":
+            problems.append(f"{name}: control {inp}")
+        if inp["label"] != name:
+            problems.append(f"{name}: labelled {inp['label']!r}")
+        if n < MIN_POSITIONS or len(texts) != n:
+            problems.append(f"{name}: {n} positions ({len(texts)} readouts), want >= {MIN_POSITIONS}")
+        if not (_close(texts[0], s["min"]) and _close(texts[-1], s["max"])):
+            problems.append(f"{name}: positions {texts[0]} .. {texts[-1]}, "
+                            f"live range {s['min']} .. {s['max']}")
+        if inp["value"] != sl["default"] or not _close(inp["readout"], s["value"]):
+            problems.append(f"{name}: starts at position {inp['value']} ({inp['readout']}), "
+                            f"live default {s['value']}")
+    # the default picture, at 2x or more
+    defaults = [sl["default"] for sl in data["sliders"]]
+    default_src = _abs(url, _frame_src(data, defaults))
+    if info["src"] != default_src:
+        problems.append(f"the picture on load is {info['src']}, not the default frame {default_src}")
+    if not info["complete"] or info["naturalWidth"] < 2 * info["widthAttr"]:
+        problems.append(f"default picture {info['naturalWidth']} px wide for {info['widthAttr']} CSS px")
+    # ... and it has the pixels of the live panel's PNG at the end of the build's run
+    default_file = _disk(site_dir(), default_src)
+    if not np_equal(_pixels(default_file.read_bytes()), _pixels(live_png)):
+        problems.append("the default frame is not the live panel's PNG (the executed notebook's image)")
+    # every position a reader can reach shows a figure: the live range holds no failing gains
+    failed = {k: f["error"] for k, f in data["frames"].items() if "error" in f}
+    if failed:
+        problems.append(f"{len(failed)} of {len(data['frames'])} frames failed, e.g. "
+                        + "; ".join(f"positions ({k}): {e}" for k, e in list(failed.items())[:3]))
+    assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
-        # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
-        timings = []
-        for j, sl in enumerate(data["sliders"]):
-            up = sl["default"] < len(sl["texts"]) - 1
-            key, back = ("ArrowRight", "ArrowLeft") if up else ("ArrowLeft", "ArrowRight")
-            assert page.evaluate(ARM_JS, j), f"{docname}: control {j} cannot take the focus"
-            page.keyboard.press(key)
-            try:
-                page.wait_for_function("() => window.__armlibMove", timeout=2000)
-            except Exception as exc:
-                st = page.evaluate(STATE_JS)
-                raise AssertionError(f"{docname}: {key} on {sl['label']} did not change the picture "
-                                     f"(state {st})") from exc
-            move = page.evaluate("() => window.__armlibMove")
-            want = sl["default"] + (1 if up else -1)
-            assert move["value"] == want, \
-                f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
-            combo = defaults[:j] + [want] + defaults[j + 1:]
-            assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
-            assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
-                                                    f"after {move['ms']:.1f} ms")
-            timings.append(move["ms"])
-            page.keyboard.press(back)
+    # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
+    timings = []
+    for j, sl in enumerate(data["sliders"]):
+        up = sl["default"] < len(sl["texts"]) - 1
+        key, back = ("ArrowRight", "ArrowLeft") if up else ("ArrowLeft", "ArrowRight")
+        assert page.evaluate(ARM_JS, j), f"{docname}: control {j} cannot take the focus"
+        page.keyboard.press(key)
+        try:
+            page.wait_for_function("() => window.__armlibMove", timeout=2000)
+        except Exception as exc:
             st = page.evaluate(STATE_JS)
-            assert st["values"] == defaults and st["src"] == default_src, \
-                f"{docname}: {back} did not bring back the default picture ({st})"
+            raise AssertionError(f"{docname}: {key} on {sl['label']} did not change the picture "
+                                 f"(state {st})") from exc
+        move = page.evaluate("() => window.__armlibMove")
+        want = sl["default"] + (1 if up else -1)
+        assert move["value"] == want, \
+            f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
+        combo = defaults[:j] + [want] + defaults[j + 1:]
+        assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
+        assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
+                                                f"after {move['ms']:.1f} ms")
+        timings.append(move["ms"])
+        page.keyboard.press(back)
+        st = page.evaluate(STATE_JS)
+        assert st["values"] == defaults and st["src"] == default_src, \
+            f"{docname}: {back} did not bring back the default picture ({st})"
 
-        # a second slider moved: the first goes back to its default, visibly
-        if len(data["sliders"]) >= 2:
-            first = 0 if defaults[0] < len(data["sliders"][0]["texts"]) - 1 else None
-            if first is not None:
-                page.locator(".cell.tag_slider-panel .armlib-frames input").nth(0).focus()
-                page.keyboard.press("ArrowRight")
-                page.locator(".cell.tag_slider-panel .armlib-frames input").nth(1).focus()
-                key = "ArrowRight" if defaults[1] < len(data["sliders"][1]["texts"]) - 1 else "ArrowLeft"
-                page.keyboard.press(key)
-                st = page.evaluate(STATE_JS)
-                both = ",".join(map(str, [defaults[0] + 1, st["values"][1]] + defaults[2:]))
-                if both not in data["frames"]:
-                    assert st["values"][0] == defaults[0], \
-                        f"{docname}: the first slider did not go back ({st})"
-                    assert data["sliders"][0]["label"] in st["status"] and "went back" in st["status"], \
-                        f"{docname}: the status line does not say that " \
-                        f"{data['sliders'][0]['label']} went back: {st['status']!r}"
+    # a second slider moved: the first goes back to its default, visibly
+    if len(data["sliders"]) >= 2:
+        first = 0 if defaults[0] < len(data["sliders"][0]["texts"]) - 1 else None
+        if first is not None:
+            page.locator(".cell.tag_slider-panel .armlib-frames input").nth(0).focus()
+            page.keyboard.press("ArrowRight")
+            page.locator(".cell.tag_slider-panel .armlib-frames input").nth(1).focus()
+            key = "ArrowRight" if defaults[1] < len(data["sliders"][1]["texts"]) - 1 else "ArrowLeft"
+            page.keyboard.press(key)
+            st = page.evaluate(STATE_JS)
+            both = ",".join(map(str, [defaults[0] + 1, st["values"][1]] + defaults[2:]))
+            if both not in data["frames"]:
+                assert st["values"][0] == defaults[0], \
+                    f"{docname}: the first slider did not go back ({st})"
+                assert data["sliders"][0]["label"] in st["status"] and "went back" in st["status"], \
+                    f"{docname}: the status line does not say that " \
+                    f"{data['sliders'][0]['label']} went back: {st['status']!r}"
 
-        offsite = sorted({u for u in requests if urlsplit(u).scheme not in ("data", "blob", "about")
-                          and urlsplit(u).hostname != "127.0.0.1"})
-        assert not offsite, f"{docname}: requests off the site: {offsite}"
-        assert not console, f"{docname}: console errors: {console}"
-        frame_requests = [u for u in requests if "/armlib-frames/" in u]
-        assert frame_requests, f"{docname}: no frame was fetched"
+    offsite = sorted({u for u in requests if urlsplit(u).scheme not in ("data", "blob", "about")
+                      and urlsplit(u).hostname != "127.0.0.1"})
+    assert not offsite, f"{docname}: requests off the site: {offsite}"
+    assert not console, f"{docname}: console errors: {console}"
+    frame_requests = [u for u in requests if "/armlib-frames/" in u]
+    assert frame_requests, f"{docname}: no frame was fetched"
 
-        # weight: the page, its images and every frame, from the files the site serves
-        root = site_dir()
-        images = page.evaluate("() => [...document.images].map(i => i.src)")
-        files = {_disk(root, url)} | {_disk(root, u) for u in images if urlsplit(u).scheme == "http"}
-        frame_files = {_disk(root, _abs(url, src)) for src in data["images"]}
-        files |= frame_files
-        missing = [str(f) for f in files if not f.exists()]
-        assert not missing, f"{docname}: files not found: {missing}"
-        weight = sum(f.stat().st_size for f in files)
-        frames_weight = sum(f.stat().st_size for f in frame_files)
-        shared = sum(_disk(root, u).stat().st_size for u in set(requests)
-                     if urlsplit(u).hostname == "127.0.0.1" and "/_static/" in u and _disk(root, u).exists())
-        report(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
-               f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
-               f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
-               f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
-        assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
-    finally:
-        ctx.close()
+    # weight: the page, its images and every frame, from the files the site serves
+    root = site_dir()
+    images = page.evaluate("() => [...document.images].map(i => i.src)")
+    files = {_disk(root, url)} | {_disk(root, u) for u in images if urlsplit(u).scheme == "http"}
+    frame_files = {_disk(root, _abs(url, src)) for src in data["images"]}
+    files |= frame_files
+    missing = [str(f) for f in files if not f.exists()]
+    assert not missing, f"{docname}: files not found: {missing}"
+    weight = sum(f.stat().st_size for f in files)
+    frames_weight = sum(f.stat().st_size for f in frame_files)
+    shared = sum(_disk(root, u).stat().st_size for u in set(requests)
+                 if urlsplit(u).hostname == "127.0.0.1" and "/_static/" in u and _disk(root, u).exists())
+    report(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
+           f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
+           f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
+           f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
+    assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
 
 
 SYNTHETIC_STATE_JS = """() => {
