@@ -42,7 +42,7 @@ $(STAMP): requirements.txt pyproject.toml
 
 book: $(STAMP)
 	rm -rf _build/html _build/jupyter_execute _build/.doctrees
-	mkdir -p _build && touch _build/.book-start
+	mkdir -p _build && touch _build/.book-start && echo _config.yml > _build/.book-config
 	$(VENV)/bin/jupyter-book build . --warningiserror --nitpick --keep-going
 
 # The PDF: a singlehtml build on the Sphinx environment that `book` has just
@@ -64,7 +64,10 @@ print-pdf: $(STAMP)
 	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
 	test -z "$$changed" || { echo "print-pdf: changed since the HTML build began (the PDF would be stale; run make pdf):" $$changed >&2; exit 1; }
 	rm -rf _build/singlehtml _build/pdf _build/html/book.pdf
-	$(VENV)/bin/jupyter-book build . --builder singlehtml --warningiserror --nitpick --keep-going --quiet
+	@# the HTML build's own configuration (book-from-nbval's differs): with another, Sphinx
+	@# would read every source again, and execute the notebooks
+	conf=$$(cat _build/.book-config 2>/dev/null || echo _config.yml) && test -f $$conf && \
+	$(VENV)/bin/jupyter-book build . --config $$conf --builder singlehtml --warningiserror --nitpick --keep-going --quiet
 	CHROMIUM=$(CHROMIUM) $(PY) tests/browser/print_book.py _build/singlehtml _build/pdf/book.pdf
 	cp _build/pdf/book.pdf _build/html/book.pdf
 
@@ -90,9 +93,11 @@ nbval-keep: $(STAMP)
 	    $(if $(strip $(NB)),$(foreach c,$(NB),$(wildcard notebooks/$(c)_*.ipynb)),notebooks/)
 
 # The book from the kept run, with execute_notebooks: cache on a jupyter-cache
-# made from it afresh. Refused when a source (armlib included) has changed
-# since that run began (its outputs would be stale) or a chapter has no kept
-# run (its nbval failed); `make book` alone always executes.
+# made from it afresh; its configuration, $(KEPT_CONFIG), stays for print-pdf.
+# Refused when a source (armlib included) has changed since that run began
+# (its outputs would be stale), when a chapter has no kept run (its nbval
+# failed), and when the build executes a notebook itself; `make book` alone
+# always executes.
 KEPT_CONFIG := .book-from-nbval.yml
 book-from-nbval: $(STAMP)
 	@test -f $(KEPT)/.start || { echo "book-from-nbval: no kept nbval run in $(KEPT) (make test makes one)" >&2; exit 1; }
@@ -100,10 +105,9 @@ book-from-nbval: $(STAMP)
 	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
 	test -z "$$changed" || { echo "book-from-nbval: changed since the nbval run began (its outputs would be stale; run make book):" $$changed >&2; exit 1; }
 	rm -rf _build/html _build/jupyter_execute _build/.doctrees $(KEPT)-cache
-	touch -r $(KEPT)/.start _build/.book-start
+	touch -r $(KEPT)/.start _build/.book-start && echo $(KEPT_CONFIG) > _build/.book-config
 	$(PY) tests/nbval_cache.py $(KEPT) $(KEPT)-cache
-	@trap 'rm -f $(KEPT_CONFIG)' EXIT; \
-	$(PY) -c 'import sys, yaml; c = yaml.safe_load(open("_config.yml")); \
+	@$(PY) -c 'import sys, yaml; c = yaml.safe_load(open("_config.yml")); \
 	    c["execute"].update(execute_notebooks="cache", cache=sys.argv[2]); yaml.safe_dump(c, open(sys.argv[1], "w"))' \
 	    $(KEPT_CONFIG) $(KEPT)-cache && \
 	$(VENV)/bin/jupyter-book build . --config $(KEPT_CONFIG) --warningiserror --nitpick --keep-going 2>&1 | tee $(KEPT)/book.log; \

@@ -3,7 +3,9 @@
 * ``builder-inited`` (HTML builders): ``ARMLIB_FRAMES=1`` goes into the
   environment of the kernels that myst-nb starts, so a displayed ``GainPanel``
   carries its precomputed panel (``text/html``) beside the widget view. Only
-  the book build makes frames: nbval and JupyterLab kernels do not pay for them
+  the book's kernels make frames (here, or ``make test``'s nbval run, which
+  sets the variable itself since the book is built from that run); JupyterLab
+  and a plain ``make nbval`` do not pay for them
   (``ARMLIB_FRAMES=0 make chapter CH=p2`` skips them for a quicker look).
 * ``html-page-context``, on a page with a panel: each frame (a ``data:`` URI
   in the cell output) is written once to ``_images/armlib-frames/`` under the
