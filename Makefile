@@ -89,7 +89,7 @@ KEPT := _build/nbval
 NB ?=
 nbval-keep: $(STAMP)
 	@mkdir -p $(KEPT) && test -f $(KEPT)/.start || touch $(KEPT)/.start
-	ARMLIB_FRAMES=1 $(PY) -m pytest --nbval-lax -p tests.nbval_cache --nbval-keep=$(KEPT) \
+	ARMLIB_FRAMES=1 $(PY) -m pytest --nbval-lax -p tests.nbval_cache --nbval-keep=$(KEPT) --durations=5 \
 	    $(if $(strip $(NB)),$(foreach c,$(NB),$(wildcard notebooks/$(c)_*.ipynb)),notebooks/)
 
 # The book from the kept run, with execute_notebooks: cache on a jupyter-cache

@@ -68,15 +68,9 @@ CHAPTER_JS = """async () => {
 }"""
 
 
-@pytest.fixture
-def load(opened):
-    """``load(docname)``: the shared page (conftest ``opened``) and its log since it opened."""
-    return opened
-
-
 @pytest.mark.parametrize("docname", PAGES)
-def test_page_is_self_contained_and_rendered(load, site, request, docname):
-    page, log = load(docname)
+def test_page_is_self_contained_and_rendered(opened, request, docname):
+    page, log = opened(docname)   # shared by the page tests (conftest): its log runs from its opening
     images = page.evaluate(IMAGES_JS)
     math = page.evaluate(MATH_JS)
     texts = page.evaluate(TEXT_NODES_JS)
@@ -111,9 +105,9 @@ def test_page_is_self_contained_and_rendered(load, site, request, docname):
     assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
 
-def test_mathjax_is_bundled_and_renders(load):
+def test_mathjax_is_bundled_and_renders(opened):
     """The notation page is all math: MathJax must come from _static and typeset it."""
-    page, log = load("book/notation")
+    page, log = opened("book/notation")
     mathjax = [u for u in log["requests"] if "mathjax" in u.lower()]
     assert mathjax and all(urlsplit(u).hostname == "127.0.0.1" for u in mathjax), mathjax
     math = page.evaluate(MATH_JS)
@@ -121,10 +115,10 @@ def test_mathjax_is_bundled_and_renders(load):
     assert page.locator("mjx-container[display='true']").count() >= 3, "display equations not typeset"
 
 
-def test_problem1_has_its_animation(load):
+def test_problem1_has_its_animation(opened):
     p1 = [d for d in PAGES if d.split("/")[-1].startswith("p1_")]
     assert p1, "no Problem 1 page in _toc.yml"
-    page, log = load(p1[0])
+    page, log = opened(p1[0])
     anim = page.locator("div.animation")
     assert anim.count() >= 1, "Problem 1: no matplotlib (to_jshtml) animation on the page"
     img = anim.first.locator("img[id^='_anim_img']")
