@@ -36,8 +36,6 @@ if "ipywidgets" in _s.modules:
         _j.dump(_W.get_manager_state(drop_defaults=False), _f)
 """
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
-
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -50,6 +48,11 @@ class _Keeper:
     def __init__(self, root: pathlib.Path):
         self.root = root
         self.failed: set = set()      # notebooks (nbval's file nodes) with a cell that did not pass
+
+    def pytest_collection_finish(self, session):
+        # a notebook about to run has no kept run until it passes again (none from an earlier run)
+        for nb_file in {i.parent for i in session.items if hasattr(i.parent, "nb")}:
+            (self.root / kept_name(pathlib.Path(nb_file.path))).unlink(missing_ok=True)
 
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_makereport(self, item, call):
@@ -78,9 +81,15 @@ class _Keeper:
         state = _widget_state(nb_file.kernel)
         if state and state["state"]:
             nb.metadata["widgets"] = {WIDGET_STATE: state}
-        out = self.root / pathlib.Path(nb_file.path).resolve().relative_to(ROOT)
+        out = self.root / kept_name(pathlib.Path(nb_file.path))
         out.parent.mkdir(parents=True, exist_ok=True)
         nbformat.write(nb, str(out))
+
+
+def kept_name(path: pathlib.Path) -> pathlib.Path:
+    """Where a notebook's kept run goes, under the keeping folder: its path in the repository."""
+    path = path.resolve()
+    return path.relative_to(ROOT) if path.is_relative_to(ROOT) else pathlib.Path(path.name)
 
 
 def _widget_state(kernel) -> dict | None:
@@ -106,14 +115,14 @@ def make_cache(kept: pathlib.Path, cache_dir: pathlib.Path, notebooks: list[path
     from jupyter_cache import get_cache
     from jupyter_cache.base import CacheBundleIn
 
-    missing = [str(p) for p in notebooks if not (kept / p.resolve().relative_to(ROOT)).exists()]
+    missing = [str(p) for p in notebooks if not (kept / kept_name(p)).exists()]
     if missing:
         raise SystemExit(f"nbval kept no run of {missing} in {kept} (a cell failed, or it did not run)")
     if cache_dir.exists():
         shutil.rmtree(cache_dir)
     cache = get_cache(str(cache_dir))
     for p in notebooks:
-        nb = nbformat.read(str(kept / p.resolve().relative_to(ROOT)), as_version=4)
+        nb = nbformat.read(str(kept / kept_name(p)), as_version=4)
         cache.cache_notebook_bundle(CacheBundleIn(nb, str(p.resolve())), check_validity=False, overwrite=True)
         source = nbformat.read(str(p), as_version=4)
         cache.match_cache_notebook(source)       # KeyError if the book would not find it
