@@ -131,17 +131,21 @@ TEST_NBVAL_A := p2 p3
 TEST_NBVAL_B := p1 p4
 test: lint
 	rm -rf $(KEPT) && mkdir -p $(KEPT) && touch $(KEPT)/.start
-	@$(MAKE) --no-print-directory -j2 -k --output-sync=target test-steps
+	@$(MAKE) --no-print-directory -j2 -k --output-sync=target test-steps T0=$$(date +%s)
 
+# each step says when it began and ended (seconds into the graph) and how long it took
+T0 ?= 0
+STEP = @t=$$(date +%s); $(MAKE) --no-print-directory $(1); rc=$$?; e=$$(date +%s); \
+	echo "make test: $@ ran from $$((t - $(T0))) s to $$((e - $(T0))) s ($$((e - t)) s)$$( [ $$rc = 0 ] || echo ', FAILED')"; exit $$rc
 test-steps: test-nbval-a test-nbval-b test-book test-print test-pages test-unit test-lab test-pdf-tests
-test-nbval-a: ; @$(MAKE) --no-print-directory nbval-keep NB="$(TEST_NBVAL_A)"
-test-nbval-b: ; @$(MAKE) --no-print-directory nbval-keep NB="$(TEST_NBVAL_B)"
-test-book: test-nbval-a test-nbval-b ; @$(MAKE) --no-print-directory book-from-nbval
-test-print: test-book ; @$(if $(PRINT),$(MAKE) --no-print-directory print-pdf,true)
-test-pages: test-book ; @$(MAKE) --no-print-directory browser-pages
-test-unit: ; @$(MAKE) --no-print-directory unit
-test-lab: ; @$(MAKE) --no-print-directory browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS)
-test-pdf-tests: test-print ; @$(MAKE) --no-print-directory browser-pdf
+test-nbval-a: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_A)")
+test-nbval-b: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_B)")
+test-book: test-nbval-a test-nbval-b ; $(call STEP,book-from-nbval)
+test-print: test-book ; $(if $(PRINT),$(call STEP,print-pdf),@true)
+test-pages: test-book ; $(call STEP,browser-pages)
+test-unit: ; $(call STEP,unit)
+test-lab: ; $(call STEP,browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS))
+test-pdf-tests: test-print ; $(call STEP,browser-pdf)
 
 BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
 PDF_TESTS := tests/browser/test_pdf.py tests/browser/test_links.py
