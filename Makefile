@@ -2,6 +2,7 @@
 # make pdf  : the HTML book, then the whole book as one PDF: _build/pdf/book.pdf, also _build/html/book.pdf
 # make print-pdf: only the PDF, from the last make book (refused if a source changed since)
 # make test : unit tests, nbval over every notebook (the book is built from nbval's run: each notebook runs once), the PDF, the browser and PDF tests
+# make nbval-keep NB="p1 p4" / make book-from-nbval: make test's two halves by hand (nbval keeping its run; the book from it)
 # make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
 # make browser-lab LAB_CHAPTERS=p2,p4: only the live sliders in JupyterLab, for those chapters (all if empty)
 # make screenshots: a full-page screenshot of every built page into _build/screenshots/
