@@ -138,14 +138,17 @@ test: lint
 T0 ?= 0
 STEP = @t=$$(date +%s); $(MAKE) --no-print-directory $(1); rc=$$?; e=$$(date +%s); \
 	echo "make test: $@ ran from $$((t - $(T0))) s to $$((e - $(T0))) s ($$((e - t)) s)$$( [ $$rc = 0 ] || echo ', FAILED')"; exit $$rc
-test-steps: test-nbval-a test-nbval-b test-book test-print test-pages test-unit test-lab test-pdf-tests
+# Order: the two nbval jobs first; the unit tests take the first free core; the
+# book as soon as both nbval jobs are done (the live-slider test waits for it:
+# make would otherwise start that first and hold the book back by its whole run).
+test-steps: test-nbval-a test-nbval-b test-unit test-book test-print test-pages test-lab test-pdf-tests
 test-nbval-a: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_A)")
 test-nbval-b: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_B)")
 test-book: test-nbval-a test-nbval-b ; $(call STEP,book-from-nbval)
 test-print: test-book ; $(if $(PRINT),$(call STEP,print-pdf),@true)
 test-pages: test-book ; $(call STEP,browser-pages)
 test-unit: ; $(call STEP,unit)
-test-lab: ; $(call STEP,browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS))
+test-lab: | test-book ; $(call STEP,browser-lab LAB_CHAPTERS=$(TEST_LAB_CHAPTERS))
 test-pdf-tests: test-print ; $(call STEP,browser-pdf)
 
 BROWSER_TESTS := ARMLIB_BROWSER=1 CHROMIUM=$(CHROMIUM) $(PY) -m pytest -q -rs
