@@ -2,17 +2,20 @@
 
 ``python -m pytest --nbval-lax -p tests.nbval_cache --nbval-keep DIR notebooks/...``
 runs the notebooks as nbval always does and writes each notebook whose every
-cell passed, with what the kernel sent (each cell's outputs, and the widget
-state at the end, as nbclient saves it), to DIR under its path relative to
-the repository. ``python tests/nbval_cache.py DIR CACHE`` then puts them in
-a new jupyter-cache, and the book is built with ``execute_notebooks: cache``
-on it (Makefile, ``book-from-nbval``): the book shows the outputs of this
-very run, and no notebook is executed a second time.
+cell passed to DIR, under its path in the repository, with what the kernel
+sent: each cell's outputs and, at the end, what nbclient would put in the
+notebook's metadata (the kernel's language_info, the widget state). A
+notebook about to run loses its earlier kept run first.
+``python tests/nbval_cache.py DIR CACHE`` then puts them in a new
+jupyter-cache, and the book is built with ``execute_notebooks: cache`` on it
+(Makefile, ``book-from-nbval``): the book shows the outputs of this very
+run, and no notebook is executed a second time.
 
-Never stale: ``make test`` empties DIR before the run, ``book-from-nbval``
+Never stale: ``make test`` empties DIR before the run; ``book-from-nbval``
 refuses to build once any source (armlib included) has changed since the
-run began, or when a chapter is missing from DIR (its nbval failed), and
-the cache is made afresh each time. ``make book`` on its own uses no cache.
+run began, when a chapter is missing from DIR (its nbval failed), and when
+the build executes a notebook itself; the cache is made afresh each time.
+``make book`` on its own uses no cache.
 """
 
 from __future__ import annotations
@@ -26,14 +29,17 @@ import tempfile
 import nbformat
 import pytest
 
-# run in the kernel after a notebook's last cell: the widget state, as nbclient saves it in
-# nb.metadata.widgets (the browser test of the static panels reads the live panel's PNG there)
-_WIDGET_STATE_CODE = """
+# run in the kernel after a notebook's last cell: what nbclient puts in nb.metadata, the
+# kernel's language_info (the book highlights code with its pygments lexer) and the widget
+# state (the browser test of the static panels reads the live panel's PNG there)
+_METADATA_CODE = """
 import json as _j, sys as _s
+_m = {{"language_info": get_ipython().kernel.language_info}}
 if "ipywidgets" in _s.modules:
     from ipywidgets import Widget as _W
-    with open({path!r}, "w") as _f:
-        _j.dump(_W.get_manager_state(drop_defaults=False), _f)
+    _m["widgets"] = _W.get_manager_state(drop_defaults=False)
+with open({path!r}, "w") as _f:
+    _j.dump(_m, _f)
 """
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -78,9 +84,10 @@ class _Keeper:
             for out in cell.outputs:
                 if out.get("output_type") == "execute_result":
                     out["execution_count"] = n
-        state = _widget_state(nb_file.kernel)
-        if state and state["state"]:
-            nb.metadata["widgets"] = {WIDGET_STATE: state}
+        meta = _kernel_metadata(nb_file.kernel)
+        nb.metadata["language_info"] = meta["language_info"]
+        if meta.get("widgets", {}).get("state"):
+            nb.metadata["widgets"] = {WIDGET_STATE: meta["widgets"]}
         out = self.root / kept_name(pathlib.Path(nb_file.path))
         out.parent.mkdir(parents=True, exist_ok=True)
         nbformat.write(nb, str(out))
@@ -92,13 +99,15 @@ def kept_name(path: pathlib.Path) -> pathlib.Path:
     return path.relative_to(ROOT) if path.is_relative_to(ROOT) else pathlib.Path(path.name)
 
 
-def _widget_state(kernel) -> dict | None:
+def _kernel_metadata(kernel) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        path = pathlib.Path(tmp) / "state.json"
-        msg_id = kernel.execute_cell_input(_WIDGET_STATE_CODE.format(path=str(path)), allow_stdin=False)
+        path = pathlib.Path(tmp) / "metadata.json"
+        msg_id = kernel.execute_cell_input(_METADATA_CODE.format(path=str(path)), allow_stdin=False)
         kernel.await_reply(msg_id, timeout=60)
         kernel.await_idle(msg_id, timeout=60)
-        return json.loads(path.read_text()) if path.exists() else None
+        if not path.exists():
+            raise RuntimeError(f"nbval_cache: the kernel wrote no metadata to {path}")
+        return json.loads(path.read_text())
 
 
 def pytest_configure(config):

@@ -48,6 +48,7 @@ def test_a_passing_run_is_kept_a_failing_one_is_not(tmp_path):
     assert "application/vnd.jupyter.widget-view+json" in view.outputs[0]["data"]
     assert answer.outputs[0]["data"]["text/plain"] == "42"
     assert [c.execution_count for c in nb.cells] == [1, 2, 3]
+    assert nb.metadata["language_info"]["pygments_lexer"] == "ipython3"     # as nbclient records it
     state = nb.metadata["widgets"][nbval_cache.WIDGET_STATE]["state"]
     model = view.outputs[0]["data"]["application/vnd.jupyter.widget-view+json"]["model_id"]
     assert state[model]["state"]["value"] == 3
