@@ -303,13 +303,14 @@ def _png(pixels: np.ndarray, level: int = 1) -> bytes:
     h, w, c = pixels.shape
     raw = np.empty((h, w * c + 1), np.uint8)
     raw[:, 0] = 0                                             # filter type "none" on every row
-    raw[:, 1:] = pixels.reshape(h, w * c)
+    # the rows' pixels as an (H, W, C) view of raw: one copy from any layout (a view of a canvas)
+    np.ndarray((h, w, c), np.uint8, buffer=raw, offset=1, strides=(w * c + 1, c, 1))[...] = pixels
 
     def chunk(tag, data):
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
 
     header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
-    data = zlib.compress(raw.tobytes(), level)
+    data = zlib.compress(raw, level)
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data) + chunk(b"IEND", b"")
 
 
@@ -579,10 +580,13 @@ class GainPanel:
         displays as before. The array is a copy.
         """
         with self._agg_canvas() as agg:
-            self._draw(agg)
-            rgba = np.asarray(agg.buffer_rgba())
-            opaque = self.fig.get_facecolor()[3] == 1
-            return rgba[..., :3].copy() if opaque else rgba.copy()
+            return self._drawn(agg).copy()
+
+    def _drawn(self, agg) -> np.ndarray:
+        """Draw the figure on ``agg``; its pixels as a view of the canvas (RGB if opaque)."""
+        self._draw(agg)
+        rgba = np.asarray(agg.buffer_rgba())
+        return rgba[..., :3] if self.fig.get_facecolor()[3] == 1 else rgba
 
     def png(self) -> bytes:
         """The figure as PNG at ``pixel_dpi``, drawn by an Agg canvas kept for the panel's lifetime.
@@ -596,7 +600,8 @@ class GainPanel:
         a spine or a tick (it is drawn above them) and under a legend, which
         hides the data artists completely (as with ``framealpha=1``).
         """
-        return _png(self.render(), level=1)
+        with self._agg_canvas() as agg:
+            return _png(self._drawn(agg), level=1)      # render()'s pixels, without its copy
 
     def _draw(self, agg):
         fig = self.fig
