@@ -12,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 import sympy as sp
+from scipy.linalg.lapack import dgesv as _gesv
 
 from . import symbolic
 from .checks import positive_scalar, positive_vector, spd_matrix, vector
@@ -143,7 +144,12 @@ class PlanarArm:
         qs = q.tolist()
         b = np.array(b_fn(*qs, *dq.tolist()))
         r = tau - b - self.D @ dq if self._damped else tau - b
-        return np.linalg.solve(np.array(H_fn(*qs)).reshape(self.n, self.n), r)
+        # LAPACK's gesv straight (what np.linalg.solve calls, the same numbers): a sixth of its
+        # overhead, which is most of a right-hand side's cost for a small arm
+        _, _, ddq, info = _gesv(np.array(H_fn(*qs)).reshape(self.n, self.n), r)
+        if info:
+            raise np.linalg.LinAlgError(f"H(q) is singular at q = {qs}")
+        return ddq
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
         """q'' = H^-1 (tau - C q' - D q' - g), with the arguments checked."""

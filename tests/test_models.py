@@ -174,3 +174,16 @@ def test_pendulum_forward_solves_the_model(rng):
         q, dq, tau = rng.normal(size=3) * 2
         ddq = p.forward(np.array([q]), np.array([dq]), np.array([tau]))[0]
         assert abs(p.J * ddq + p.b * dq * abs(dq) + p.mgl * np.sin(q) - tau) <= 1e-12 * max(1.0, abs(tau))
+
+
+def test_arm_forward_solves_the_model_as_numpy_does(rng):
+    """The simulator's fast path (LAPACK's gesv) gives np.linalg.solve's numbers, and solves the model."""
+    arm = four_link()
+    for _ in range(3):
+        q, dq, tau = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
+        ddq = arm.forward(q, dq, tau)
+        assert ddq.shape == (4,)
+        H_fn, b_fn = arm._spec                        # its specialised H and C q' + g
+        H, b = np.array(H_fn(*q)).reshape(4, 4), np.array(b_fn(*q, *dq))
+        np.testing.assert_array_equal(ddq, np.linalg.solve(H, tau - b))
+        np.testing.assert_allclose(arm.H(q) @ ddq + arm.C(q, dq) @ dq + arm.g(q), tau, atol=1e-12)
