@@ -146,6 +146,13 @@ def _layers(fig):
     return per_axes, own
 
 
+def _legend_extent(leg):
+    """A just-drawn legend's window extent: its frame, which ``Legend.draw`` sets to the extent of
+    the legend's box (so the box need not be laid out again, as ``get_window_extent`` does)."""
+    patch = leg.legendPatch
+    return patch.get_bbox().transformed(patch.get_transform())
+
+
 def _legend_key(leg):
     return None if leg is None else (leg, leg.get_visible(), tuple(t.get_text() for t in leg.get_texts()))
 
@@ -645,7 +652,7 @@ class GainPanel:
         # a legend stays above the data of its axes: its pixels (box and what lies under it) are
         # pasted back after them, so it is never drawn again (legends are most of a blit's cost)
         legends = [ax.get_legend() for ax, _ in per_axes if ax.get_legend() is not None]
-        legend_pixels = [agg.copy_from_bbox(leg.get_window_extent(renderer).padded(1))
+        legend_pixels = [agg.copy_from_bbox(_legend_extent(leg).padded(1))
                          for leg in legends if leg.get_visible()]
         axes = [ax for ax, _ in per_axes]
         kept = (picture, legend_pixels)

@@ -12,7 +12,7 @@ from PIL import Image  # noqa: E402
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 
-from armlib.widgets import GainPanel, _PanelCanvas, _PanelRenderer, log_slider, slider, steady_ylim  # noqa: E402
+from armlib.widgets import GainPanel, _legend_extent, _PanelCanvas, _PanelRenderer, log_slider, slider, steady_ylim  # noqa: E402
 
 T = np.linspace(0.0, 10.0, 301)
 
@@ -400,3 +400,12 @@ def test_the_panel_draws_with_kept_texts(panel):
     panel.sliders["k"].value = 1.01
     r = panel._agg.renderer
     assert isinstance(r, _PanelRenderer) and panel.last_full_draw and r.text_hits > 10               # the axes' texts, drawn before
+
+
+def test_kept_legend_pixels_cover_the_legend(panel):
+    panel.invalidate()
+    panel.update()
+    leg = panel.fig.axes[1].get_legend()
+    with panel._agg_canvas() as agg:
+        extent = leg.get_window_extent(agg.get_renderer())       # laid out afresh
+        assert extent.bounds == _legend_extent(leg).bounds and extent.width > 20
