@@ -136,7 +136,7 @@ test: lint
 
 # each step says when it began and ended (seconds into the graph) and how long it took
 T0 ?= 0
-STEP = @t=$$(date +%s); $(MAKE) --no-print-directory $(1); rc=$$?; e=$$(date +%s); \
+STEP = +@t=$$(date +%s); $(MAKE) --no-print-directory $(1); rc=$$?; e=$$(date +%s); \
 	echo "make test: $@ ran from $$((t - $(T0))) s to $$((e - $(T0))) s ($$((e - t)) s)$$( [ $$rc = 0 ] || echo ', FAILED')"; exit $$rc
 # Order: the two nbval jobs first; the unit tests take the first free core; the
 # book as soon as both nbval jobs are done (the live-slider test waits for it:
