@@ -72,8 +72,9 @@ def opened(browser, site):
     formulas), and three test modules read each one. The page is opened at
     1280 x 900 with every console error, request and failed response recorded
     from the start in ``log``; the call returns ``(page, log)`` once MathJax
-    has typeset and the network is idle. A test that changes the page (moves
-    a slider, plays the animation) puts it back as it was.
+    has typeset and the network is idle. A test that changes the page leaves
+    it idle and as the next test expects it: the precomputed sliders back at
+    their defaults, the P1 animation paused.
     """
     ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
     pages = {}
