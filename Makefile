@@ -67,7 +67,8 @@ print-pdf: $(STAMP)
 	rm -rf _build/singlehtml _build/pdf _build/html/book.pdf
 	@# the HTML build's own configuration (book-from-nbval's differs): with another, Sphinx
 	@# would read every source again, and execute the notebooks
-	conf=$$(cat _build/.book-config 2>/dev/null || echo _config.yml) && test -f $$conf && \
+	conf=$$(cat _build/.book-config 2>/dev/null || echo _config.yml) && \
+	{ test -f $$conf || { echo "print-pdf: $$conf, the HTML build's configuration, is gone: run make pdf" >&2; exit 1; }; } && \
 	$(VENV)/bin/jupyter-book build . --config $$conf --builder singlehtml --warningiserror --nitpick --keep-going --quiet
 	CHROMIUM=$(CHROMIUM) $(PY) tests/browser/print_book.py _build/singlehtml _build/pdf/book.pdf
 	cp _build/pdf/book.pdf _build/html/book.pdf
