@@ -141,7 +141,8 @@ STEP = +@t=$$(date +%s); $(MAKE) --no-print-directory $(1); rc=$$?; e=$$(date +%
 	echo "make test: $@ ran from $$((t - $(T0))) s to $$((e - $(T0))) s ($$((e - t)) s)$$( [ $$rc = 0 ] || echo ', FAILED')"; exit $$rc
 # Order: the two nbval jobs first; the unit tests take the first free core; the
 # book as soon as both nbval jobs are done (the live-slider test waits for it:
-# make would otherwise start that first and hold the book back by its whole run).
+# make would otherwise start that first and hold the book back by its whole run;
+# so when nbval fails, it does not run either).
 test-steps: test-nbval-a test-nbval-b test-unit test-book test-print test-pages test-lab test-pdf-tests
 test-nbval-a: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_A)")
 test-nbval-b: ; $(call STEP,nbval-keep NB="$(TEST_NBVAL_B)")
