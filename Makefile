@@ -55,14 +55,16 @@ book: $(STAMP)
 # began, so an armlib change can never leave a stale PDF; book/_static (the print
 # stylesheet) is copied afresh and may change.
 BOOK_SOURCES := armlib notebooks book _config.yml _toc.yml references.bib requirements.txt pyproject.toml
+# the sources changed since the stamp file $(1) (shell words, for a recipe)
+CHANGED_SINCE = $$(find $(BOOK_SOURCES) -newer $(1) -type f ! -name '*.pyc' \
+    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*')
 pdf: book
 	@$(MAKE) --no-print-directory print-pdf
 
 print-pdf: $(STAMP)
 	@test -x $(CHROMIUM) || { echo "make pdf: no chromium at $(CHROMIUM) (apt-get install chromium, as .ci/run does)" >&2; exit 1; }
 	@test -f _build/.book-start -a -f _build/html/index.html || { echo "print-pdf: no finished HTML build: run make pdf" >&2; exit 1; }
-	@changed=$$(find $(BOOK_SOURCES) -newer _build/.book-start -type f ! -name '*.pyc' \
-	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
+	@changed=$(call CHANGED_SINCE,_build/.book-start); \
 	test -z "$$changed" || { echo "print-pdf: changed since the HTML build began (the PDF would be stale; run make pdf):" $$changed >&2; exit 1; }
 	rm -rf _build/singlehtml _build/pdf _build/html/book.pdf
 	@# the HTML build's own configuration (book-from-nbval's differs): with another, Sphinx
@@ -103,8 +105,7 @@ nbval-keep: $(STAMP)
 KEPT_CONFIG := .book-from-nbval.yml
 book-from-nbval: $(STAMP)
 	@test -f $(KEPT)/.start || { echo "book-from-nbval: no kept nbval run in $(KEPT) (make test makes one)" >&2; exit 1; }
-	@changed=$$(find $(BOOK_SOURCES) -newer $(KEPT)/.start -type f ! -name '*.pyc' \
-	    ! -path '*/.ipynb_checkpoints/*' ! -path 'book/_static/*'); \
+	@changed=$(call CHANGED_SINCE,$(KEPT)/.start); \
 	test -z "$$changed" || { echo "book-from-nbval: changed since the nbval run began (its outputs would be stale; run make book):" $$changed >&2; exit 1; }
 	rm -rf _build/html _build/jupyter_execute _build/.doctrees $(KEPT)-cache
 	touch -r $(KEPT)/.start _build/.book-start && echo $(KEPT_CONFIG) > _build/.book-config

@@ -36,7 +36,7 @@ def test_a_passing_run_is_kept_a_failing_one_is_not(tmp_path):
                      "w", "6 * 7")
     bad = _notebook(tmp_path / "bad.ipynb", "x = 1", "raise RuntimeError('no')", "print(x)")
     kept = tmp_path / "kept"
-    (kept).mkdir()
+    kept.mkdir()
     (kept / "bad.ipynb").write_text("an earlier run")           # must not survive a failing run
     run = _nbval(kept, good, bad)
     assert run.returncode != 0, run.stdout[-2000:]               # bad.ipynb fails under nbval

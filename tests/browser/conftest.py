@@ -72,9 +72,10 @@ def opened(browser, site):
     formulas), and three test modules read each one. The page is opened at
     1280 x 900 with every console error, request and failed response recorded
     from the start in ``log``; the call returns ``(page, log)`` once MathJax
-    has typeset and the network is idle. A test that changes the page leaves
-    it idle and as the next test expects it: the precomputed sliders back at
-    their defaults, the P1 animation paused.
+    has typeset and the network is idle. A test that changes a page leaves
+    it idle (the P1 animation paused). test_static_sliders, which moves the
+    precomputed sliders and leaves one off its default, runs after the page
+    and reading tests (pytest's order of modules).
     """
     ctx = browser.new_context(viewport=VIEWPORT, service_workers="block")
     pages = {}
@@ -93,7 +94,8 @@ def opened(browser, site):
         page.goto(f"{site}/{docname}.html", wait_until="load")
         # MathJax typesets after load; wait for its startup promise when it is on the page
         page.wait_for_function("() => !document.querySelector('.math') || "
-                               "(window.MathJax && MathJax.startup && MathJax.startup.promise)", timeout=15000)
+                               "(window.MathJax && MathJax.startup && MathJax.startup.promise)",
+                               timeout=15000)
         page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; }")
         page.wait_for_load_state("networkidle")
         pages[docname] = (page, log)

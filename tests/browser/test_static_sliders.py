@@ -180,9 +180,8 @@ def test_static_panel(opened, site, notebook, report):
     assert info["widgetScripts"] == 0, f"{docname}: the widget view is rendered too"
     page.locator(".cell.tag_slider-panel .armlib-frames").scroll_into_view_if_needed()
     page.wait_for_load_state("networkidle")
-    # a reader's keypress meets an idle page: MathJax has typeset, the frames have arrived
-    page.evaluate("async () => { if (window.MathJax && MathJax.startup) await MathJax.startup.promise; "
-                  "await new Promise(r => requestIdleCallback(r, {timeout: 2000})); }")
+    # a reader's keypress meets an idle page: MathJax has typeset (opened waited), the frames have arrived
+    page.evaluate("() => new Promise(r => requestIdleCallback(r, {timeout: 2000}))")
     info = page.evaluate(PANEL_JS)
     data, inputs = info["data"], info["inputs"]
     problems = []
