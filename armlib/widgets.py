@@ -29,11 +29,10 @@ again only when something it depends on changes (an axis limit, a label, a
 locator), and the last few of them are kept, so a move back to an earlier
 scale needs no new drawing. Every picture has this one make-up whatever the
 history of moves, so a blitted picture has exactly the pixels of a full draw
-of the same state (tested). The canvas's renderer (``_PanelRenderer``)
-keeps the glyph images of the texts it draws, so a full draw pastes every
-text that is drawn again where and as it was before (tick labels, axis
-labels, legends) instead of laying it out and rendering it glyph by glyph
-with FreeType: the same pixels, about half the cost of a full draw.
+of the same state (tested). The canvas (:mod:`armlib.drawing`) keeps what
+a full draw would draw again unchanged: the glyph images of every text, and
+each legend's pixels, pasted where and as they were, and it lays each axis's
+ticks out once per draw: matplotlib's pixels, at about half the cost.
 ``steady_ylim`` rescales an axis only when the
 data leaves it or shrinks to a small part of it. ``python -m armlib.bench``
 measures blitted and full-draw moves for each chapter (the target is 100 ms).
@@ -45,23 +44,18 @@ import collections
 import contextlib
 import html
 import math
-import struct
 import time
-import zlib
 
 import ipywidgets as widgets
-import matplotlib as mpl
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
-from matplotlib.font_manager import fontManager, get_font
 from matplotlib.ticker import MaxNLocator
 
 from . import frames as _frames
+from .drawing import _PanelCanvas, png_bytes
 
 __all__ = ["GainPanel", "slider", "log_slider", "steady_ylim"]
 
 _KEPT_BACKGROUNDS = 6
-_KEPT_TEXTS = 1000
 
 
 #: the label at its own width: JupyterLab's default (80 px) cuts "k [N m s/rad]" to "k [N m s/..."
@@ -178,149 +172,6 @@ def _static_key(fig, axes):
     return tuple(key)
 
 
-#: the settings a text's glyphs depend on besides its own properties (font lookup, hinting, mathtext)
-_TEXT_RC = tuple(k for k in mpl.rcParams if k.split(".")[0] in ("font", "text", "mathtext"))
-
-
-class _GlyphRecorder:
-    """Stands in for the C++ Agg renderer while a text is drawn: passes every call on, and keeps
-    the glyph images (``draw_text_image``). Any other call (a mathtext rule) marks the text as
-    not replayable."""
-
-    def __init__(self, agg):
-        self.agg, self.glyphs, self.replayable = agg, [], True
-
-    def draw_text_image(self, image, x, y, angle, gc):
-        self.glyphs.append((np.array(image, copy=True), x, y, angle))
-        self.agg.draw_text_image(image, x, y, angle, gc)
-
-    def __getattr__(self, name):
-        self.replayable = False
-        return getattr(self.agg, name)
-
-
-class _PanelRenderer(RendererAgg):
-    """The panel's Agg renderer: a text drawn again as it was drawn before costs only its pasting.
-
-    With matplotlib's glyph-by-glyph text drawing, texts are most of a full
-    draw (about 1 ms per short label: shaping the string, then FreeType
-    rendering every glyph at its sub-pixel offset). While the panel draws
-    (``drawing()``), this renderer keeps, for each text it draws, the glyph
-    images FreeType made, keyed by everything they depend on: the string,
-    its font properties, its position and angle in pixels, antialiasing,
-    font features and language (and the renderer's size and dpi, fixed for
-    a renderer); the ``font.*``, ``text.*`` and ``mathtext.*`` settings
-    empty the store when they change. A text drawn with the same key gets
-    the same images pasted by the same ``draw_text_image`` calls, in its
-    current colour and clip: the pixels of drawing it afresh (tested). It
-    also answers matplotlib's per-font height metrics (the ascent, descent
-    and line gap that every text layout reads from the font's tables) from
-    a store, computed as ``Text._get_layout`` computes them. Texts with
-    rules (mathtext fractions, roots) and TeX are drawn as usual. Outside
-    ``drawing()`` it is a plain ``RendererAgg``.
-    """
-
-    def __init__(self, width, height, dpi):
-        super().__init__(width, height, dpi)
-        self._texts = collections.OrderedDict()      # key -> glyph images and places, most recent last
-        self._heights = {}                           # font properties -> (ascent, descent, line gap)
-        self._rc = None
-        self._active = False
-        self.text_hits = self.text_misses = 0
-
-    @contextlib.contextmanager
-    def drawing(self):
-        """Keep and reuse texts for the duration (the figure's dpi is this renderer's)."""
-        rc = tuple(repr(mpl.rcParams[k]) for k in _TEXT_RC)
-        if rc != self._rc:
-            self._texts.clear()
-            self._heights.clear()
-            self._rc = rc
-        self._active = True
-        try:
-            yield self
-        finally:
-            self._active = False
-
-    def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
-        if not self._active or ismath == "TeX":
-            return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
-        more = None if mtext is None else (mtext.get_fontfeatures(), mtext.get_language())
-        key = (s, ismath, tuple(vars(prop).items()), x, y, angle, gc.get_antialiased(), more)
-        glyphs = self._texts.get(key)
-        if glyphs is not None:
-            self.text_hits += 1
-            self._texts.move_to_end(key)
-            for image, gx, gy, gangle in glyphs:
-                self._renderer.draw_text_image(image, gx, gy, gangle, gc)
-            return
-        self.text_misses += 1
-        recorder = _GlyphRecorder(self._renderer)
-        self._renderer = recorder
-        try:
-            super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
-        finally:
-            self._renderer = recorder.agg
-        if recorder.replayable:
-            self._texts[key] = tuple(recorder.glyphs)
-            while len(self._texts) > _KEPT_TEXTS:
-                self._texts.popitem(last=False)
-
-    def _get_font_height_metrics(self, prop):
-        # read by matplotlib's Text._get_layout when a renderer has it; (None, None, None) falls back
-        if not self._active:
-            return None, None, None
-        key = tuple(vars(prop).items())
-        out = self._heights.get(key)
-        if out is None:
-            out = None, None, None
-            font = get_font(fontManager._find_fonts_by_props(prop))
-            for table_name, gap_key, ascent_key, descent_key in (
-                    ("OS/2", "sTypoLineGap", "sTypoAscender", "sTypoDescender"),
-                    ("hhea", "lineGap", "ascent", "descent")):
-                table = font.get_sfnt_table(table_name)
-                if table is None:
-                    continue
-                units_per_em = font.get_sfnt_table("head")["unitsPerEm"]
-                scale = 1 / units_per_em * prop.get_size_in_points() * self.dpi / 72
-                out = table[ascent_key] * scale, -table[descent_key] * scale, table[gap_key] * scale
-                break
-            self._heights[key] = out
-        return out
-
-
-class _PanelCanvas(FigureCanvasAgg):
-    """A FigureCanvasAgg whose renderer is a :class:`_PanelRenderer`."""
-
-    def get_renderer(self):
-        w, h = self.get_width_height(physical=True)
-        key = w, h, self.figure.dpi
-        if self._lastKey != key:
-            self.renderer = _PanelRenderer(w, h, self.figure.dpi)
-            self._lastKey = key
-        return self.renderer
-
-
-def _png(pixels: np.ndarray, level: int = 1) -> bytes:
-    """A PNG of an (H, W, 3|4) uint8 array: no row filter, zlib at ``level``.
-
-    Plots are mostly flat colour, where the unfiltered rows compress about as
-    well as Pillow's adaptive filters, at half the encoding time.
-    """
-    h, w, c = pixels.shape
-    raw = np.empty((h, w * c + 1), np.uint8)
-    raw[:, 0] = 0                                             # filter type "none" on every row
-    # the rows' pixels as an (H, W, C) view of raw: one copy from any layout (a view of a canvas)
-    np.ndarray((h, w, c), np.uint8, buffer=raw, offset=1, strides=(w * c + 1, c, 1))[...] = pixels
-
-    def chunk(tag, data):
-        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
-
-    header = struct.pack(">IIBBBBB", w, h, 8, 2 if c == 3 else 6, 0, 0, 0)
-    data = zlib.compress(raw, level)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", data) + chunk(b"IEND", b"")
-
-
 def _describe(values, sliders) -> str:
     return ", ".join(f"{sliders[n].description or n} = {_readout(sliders[n], v)}" for n, v in values.items())
 
@@ -414,12 +265,15 @@ class GainPanel:
         return self.dpi * self.density
 
     def invalidate(self):
-        """Forget the kept pictures: the next update draws the whole figure.
+        """Forget the kept pictures and legends: the next update draws the whole figure.
 
         Needed only after changing the figure outside ``redraw`` in a way the
-        panel cannot see (``_static_key`` lists what it does see).
+        panel cannot see (``_static_key`` lists what it does see; a legend
+        changed in place, not through its setters).
         """
         self._kept.clear()
+        if self._agg is not None:
+            self._agg.legends.forget()
 
     def values(self) -> dict:
         return {name: s.value for name, s in self.sliders.items()}
@@ -514,7 +368,8 @@ class GainPanel:
         would be on an idle machine), with ``redraw_ms``/``png_ms`` and whether
         the figure was drawn in full or blitted. With ``full_draw``, the kept
         pictures are forgotten before each move, so every move draws the
-        whole figure. Returns the medians (``median_ms``, ``cpu_ms``,
+        whole figure (the canvas's kept texts and legends stay: a move that
+        rescales an axis does not change them). Returns the medians (``median_ms``, ``cpu_ms``,
         ``redraw_ms``, ``png_ms``), ``blit_ms`` and ``full_ms`` (medians over
         the blitted and the fully drawn moves, NaN when there were none),
         their counts, ``max_ms``, the per-move records and the error messages
@@ -532,7 +387,7 @@ class GainPanel:
                     raise ValueError(f"time_moves: move {k} names slider {name!r}; "
                                      f"the panel has {list(self.sliders)}")
                 if full_draw:
-                    self.invalidate()
+                    self._kept.clear()
                 n0, t0, c0 = self.updates, time.perf_counter(), time.process_time()
                 self.sliders[name].value = value
                 wall, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
@@ -608,7 +463,7 @@ class GainPanel:
         hides the data artists completely (as with ``framealpha=1``).
         """
         with self._agg_canvas() as agg:
-            return _png(self._drawn(agg), level=1)      # render()'s pixels, without its copy
+            return png_bytes(self._drawn(agg))      # render()'s pixels, without its copy
 
     def _draw(self, agg):
         fig = self.fig
@@ -647,7 +502,6 @@ class GainPanel:
         finally:
             for a in hidden:
                 a.set_animated(False)
-        renderer = agg.get_renderer()
         picture = agg.copy_from_bbox(fig.bbox)
         # a legend stays above the data of its axes: its pixels (box and what lies under it) are
         # pasted back after them, so it is never drawn again (legends are most of a blit's cost)

@@ -10,9 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-
-from armlib.widgets import GainPanel, _legend_extent, _PanelCanvas, _PanelRenderer, log_slider, slider, steady_ylim  # noqa: E402
+from armlib.drawing import _PanelRenderer  # noqa: E402
+from armlib.widgets import GainPanel, _legend_extent, log_slider, slider, steady_ylim  # noqa: E402
 
 T = np.linspace(0.0, 10.0, 301)
 
@@ -346,53 +345,6 @@ def test_slider_labels_are_never_cut():
               log_slider(10.0, 1.0, 100.0, description="k_D [N m s/rad]")):
         assert s.style.description_width == "initial"
     assert slider(1.0, 0.0, 2.0, style={"description_width": "120px"}).style.description_width == "120px"
-
-
-def text_figure():
-    """Plain and mathtext texts, rotated, in a legend and a title; one with a rule (a fraction)."""
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(6, 3), dpi=144)
-    ax.plot(T, np.sin(T), label=r"$\hat a_1$")
-    ax.plot(T, np.cos(T), label="plain")
-    ax.set(xlabel="t [s]", ylabel=r"$|\tilde q|$ [rad]", title="left")
-    ax.legend(loc="lower left")
-    ax2.semilogy(T, np.exp(-T) + 1e-16)
-    ax2.set_ylabel(r"$\frac{a}{b}$")
-    title = fig.suptitle("λ = 5: S1 met", color="C3")
-    return fig, title
-
-
-def agg_pixels(fig, canvas):
-    fig.set_canvas(canvas)
-    if isinstance(canvas, _PanelCanvas):
-        with canvas.get_renderer().drawing():
-            canvas.draw()
-    else:
-        canvas.draw()
-    return np.asarray(canvas.buffer_rgba()).copy()
-
-
-def test_kept_texts_are_pasted_with_the_pixels_of_a_fresh_draw():
-    fig, title = text_figure()
-    try:
-        plain, kept = FigureCanvasAgg(fig), _PanelCanvas(fig)
-        ref = agg_pixels(fig, plain)
-        assert np.array_equal(agg_pixels(fig, kept), ref)
-        r = kept.get_renderer()
-        n = r.text_misses
-        assert r.text_hits == 0 and n > 20
-        assert np.array_equal(agg_pixels(fig, kept), ref)         # every text again, from the store
-        assert (r.text_hits, r.text_misses) == (n - 1, n + 1)     # but the one with a rule
-        title.set_color("C0")                                     # a new colour: the same glyphs, pasted in it
-        assert np.array_equal(agg_pixels(fig, kept), agg_pixels(fig, plain))
-        assert r.text_hits == 2 * (n - 1)
-        title.set_text("λ = 6: S1 met")                           # a new string: drawn afresh
-        assert np.array_equal(agg_pixels(fig, kept), agg_pixels(fig, plain))
-        with matplotlib.rc_context({"font.sans-serif": ["DejaVu Serif"], "text.hinting": "none"}):
-            assert np.array_equal(agg_pixels(fig, kept), agg_pixels(fig, plain))   # the store is emptied
-        assert np.array_equal(agg_pixels(fig, kept), agg_pixels(fig, plain))   # and back
-        assert r._get_font_height_metrics(title.get_fontproperties()) == (None, None, None)  # outside drawing()
-    finally:
-        plt.close(fig)
 
 
 def test_the_panel_draws_with_kept_texts(panel):
