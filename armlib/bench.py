@@ -19,8 +19,14 @@ value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
 ``full_draws`` counts those that had to draw the figure's axes again (an axis
 changed its limits). "slider-pN-full" makes the same moves with the panel's
 kept pictures forgotten before each (``full_draw=True``), so that every move
-draws the whole figure: what a move that rescales an axis costs at most.
-``median_ms`` is the median; ``redraw_ms`` (simulation and artist updates)
+draws the whole figure, as a move that rescales an axis does; texts drawn
+before at the same place (axis labels, tick labels that did not move) and the
+legends are pasted from the canvas's stores, as they are in such a move.
+Its ``fresh_texts_ms`` is the median of the same moves with every text laid
+out and rendered afresh as well (``fresh_texts=True``): an upper bound, as if
+every tick label had moved. Every case's moves are timed as if first: each
+``time_moves`` puts the store of texts back as it found it, so that a
+title drawn in one case is new to the next. ``median_ms`` is the median; ``redraw_ms`` (simulation and artist updates)
 and ``png_ms`` (figure to PNG, at the panel's pixel density) split it,
 ``cpu_ms`` is the kernel's CPU time per move (what the wall time would be on
 an otherwise idle machine). Target: ``median_ms`` <= 100 in both cases.
@@ -200,10 +206,14 @@ def _armlib_slider_probe(panel, moves):
     import json
     name = next(iter(panel.sliders))
     keep = ("median_ms", "redraw_ms", "png_ms", "cpu_ms", "max_ms", "full_draws", "moves")
+    arrows = panel.arrow_moves(name, moves)
+    fresh = panel.time_moves(arrows, full_draw=True, fresh_texts=True)
     for suffix, full in (("", False), ("-full", True)):
-        res = panel.time_moves(panel.arrow_moves(name, moves), full_draw=full)
+        res = panel.time_moves(arrows, full_draw=full)
+        more = {"fresh_texts_ms": fresh["median_ms"]} if full else {}
         print(json.dumps({"suffix": suffix, "slider": name, "density": panel.density,
-                          **{key: res[key] for key in keep}, "errors": len(res["errors"])}))
+                          **{key: res[key] for key in keep}, **more,
+                          "errors": len(res["errors"]) + (len(fresh["errors"]) if full else 0)}))
 _armlib_slider_probe(panel, %d)
 """
 

@@ -85,6 +85,20 @@ class _PanelRenderer(RendererAgg):
         self._active = False
         self.text_hits = self.text_misses = 0
 
+    def forget_texts(self):
+        """Empty the store: every text is laid out and drawn afresh."""
+        self._texts.clear()
+        self._heights.clear()
+
+    def kept_texts(self):
+        """What the store holds, for :meth:`keep_only`."""
+        return self._texts.copy(), self._heights.copy(), self._rc
+
+    def keep_only(self, kept):
+        """Put the store back as :meth:`kept_texts` found it."""
+        texts, heights, self._rc = kept
+        self._texts, self._heights = texts.copy(), heights.copy()
+
     @contextlib.contextmanager
     def drawing(self):
         """Keep and reuse texts for the duration (the figure's dpi is this renderer's)."""

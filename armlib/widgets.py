@@ -359,7 +359,8 @@ class GainPanel:
             out.append((name, 10 ** v if log else v))
         return out
 
-    def time_moves(self, moves, restore: bool = True, full_draw: bool = False) -> dict:
+    def time_moves(self, moves, restore: bool = True, full_draw: bool = False,
+                   fresh_texts: bool = False) -> dict:
         """Move sliders one at a time, as a reader would, and time each update.
 
         ``moves`` is a sequence of ``(name, value)``. Each move is timed from
@@ -367,19 +368,26 @@ class GainPanel:
         (``ms``) and this process's CPU time (``cpu_ms``, what the wall time
         would be on an idle machine), with ``redraw_ms``/``png_ms`` and whether
         the figure was drawn in full or blitted. With ``full_draw``, the kept
-        pictures are forgotten before each move, so every move draws the
-        whole figure (the canvas's kept texts and legends stay: a move that
-        rescales an axis does not change them). Returns the medians (``median_ms``, ``cpu_ms``,
-        ``redraw_ms``, ``png_ms``), ``blit_ms`` and ``full_ms`` (medians over
-        the blitted and the fully drawn moves, NaN when there were none),
-        their counts, ``max_ms``, the per-move records and the error messages
-        of moves that failed. With ``restore``, the panel is then put back as
-        it was: sliders, axes limits and picture.
+        pictures are forgotten before each move, so that every move draws the
+        whole figure, as a move that rescales an axis does; texts drawn before
+        at the same place (axis labels, tick labels) are pasted from the
+        canvas's store, and so are the legends. With ``fresh_texts`` too, the
+        store of texts is emptied before each move: every text is laid out and
+        rendered afresh, as if every tick label had moved (an upper bound).
+        Returns the medians (``median_ms``, ``cpu_ms``, ``redraw_ms``,
+        ``png_ms``), ``blit_ms`` and ``full_ms`` (medians over the blitted and
+        the fully drawn moves, NaN when there were none), their counts,
+        ``max_ms``, the per-move records and the error messages of moves that
+        failed. With ``restore``, the panel is then put back as it was:
+        sliders, axes limits, picture and the canvas's store of texts (so that
+        the moves timed next are timed as if first).
 
         Raises ValueError for an unknown slider name or a move that does not
         change its slider's value (the widget fires no update, so there is
         nothing to time).
         """
+        renderer = getattr(self._agg, "renderer", None)          # the panel's, at its dpi
+        texts = renderer.kept_texts() if renderer is not None else None
         start, records = self._snapshot(), []
         try:
             for k, (name, value) in enumerate(moves):
@@ -388,6 +396,8 @@ class GainPanel:
                                      f"the panel has {list(self.sliders)}")
                 if full_draw:
                     self._kept.clear()
+                    if fresh_texts and renderer is not None:
+                        renderer.forget_texts()
                 n0, t0, c0 = self.updates, time.perf_counter(), time.process_time()
                 self.sliders[name].value = value
                 wall, cpu = (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
@@ -400,6 +410,8 @@ class GainPanel:
         finally:
             if restore:
                 self._restore(start)
+                if texts is not None and self._agg.renderer is renderer:
+                    renderer.keep_only(texts)
         if not records:
             raise ValueError("time_moves needs at least one move")
 

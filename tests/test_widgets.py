@@ -237,8 +237,19 @@ def test_time_moves_counts_and_restores(panel):
     assert [r["full_draw"] for r in res["records"]] == [False, False, True]
     assert res["median_ms"] > 0 and res["blit_ms"] > 0 and res["full_ms"] > 0 and not res["errors"]
     assert panel.values() == {"k": 1.0, "c": 0.5}
+    r = panel._agg.renderer
+    kept_texts = dict(r._texts)
+    hits, misses, legends = r.text_hits, r.text_misses, panel._agg.legends.hits
     full = panel.time_moves([("k", 1.01), ("k", 1.02)], full_draw=True)   # each move draws everything
     assert full["full_draws"] == 2 and full["blits"] == 0
+    # the unchanged texts pasted, the new titles drawn; the legend pasted by each full draw
+    assert r.text_hits - hits > 2 * 10 and r.text_misses - misses >= 2
+    assert panel._agg.legends.hits == legends + 2
+    assert dict(r._texts) == kept_texts          # and the store as it was: the next moves time as first
+    hits, misses = r.text_hits, r.text_misses
+    fresh = panel.time_moves([("k", 1.01), ("k", 1.02)], full_draw=True, fresh_texts=True)
+    assert fresh["full_draws"] == 2 and r.text_hits == hits and r.text_misses - misses > 2 * 10
+    assert dict(r._texts) == kept_texts
 
 
 def test_time_moves_rejects_bad_moves(panel):
