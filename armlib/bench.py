@@ -19,17 +19,19 @@ value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
 ``full_draws`` counts those that had to draw the figure's axes again (an axis
 changed its limits). "slider-pN-full" makes the same moves with the panel's
 kept pictures forgotten before each (``full_draw=True``), so that every move
-draws the whole figure, as a move that rescales an axis does; texts drawn
-before at the same place (axis labels, tick labels that did not move) and the
-legends are pasted from the canvas's stores, as they are in such a move.
-Its ``fresh_texts_ms`` is the median of the same moves with every text laid
-out and rendered afresh as well (``fresh_texts=True``): an upper bound, as if
-every tick label had moved. Every case's moves are timed as if first: each
-``time_moves`` puts the store of texts back as it found it, so that a
-title drawn in one case is new to the next. ``median_ms`` is the median; ``redraw_ms`` (simulation and artist updates)
-and ``png_ms`` (figure to PNG, at the panel's pixel density) split it,
-``cpu_ms`` is the kernel's CPU time per move (what the wall time would be on
-an otherwise idle machine). Target: ``median_ms`` <= 100 in both cases.
+draws the whole figure, as a move that rescales an axis does. The texts
+drawn before at the same place, and the legends, are pasted from the
+canvas's stores; so are the tick labels, which here do not move: in a real
+rescale, the new tick labels of the rescaled axes are drawn afresh. Its
+``fresh_texts_ms`` bounds that: the median of the same moves with every text
+laid out and rendered afresh (``fresh_texts=True``), as if every tick label
+of every axis had moved. Each case's moves are timed as if first: each
+``time_moves`` puts the store of texts back as it found it, so that a title
+drawn in one case is new to the next. ``median_ms`` is the median;
+``redraw_ms`` (simulation and artist updates) and ``png_ms`` (figure to PNG,
+at the panel's pixel density) split it, ``cpu_ms`` is the kernel's CPU time
+per move (what the wall time would be on an otherwise idle machine).
+Target: ``median_ms`` <= 100 in both cases.
 
 Case "p4-projection-30s": Problem 4's projected transient through ``simulate``,
 whose switching is located as events (:mod:`armlib.events`), against the same

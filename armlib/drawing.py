@@ -160,6 +160,13 @@ class _PanelRenderer(RendererAgg):
         return out
 
 
+def _legend_extent(leg):
+    """A just-drawn legend's window extent: its frame, which ``Legend.draw`` sets to the extent of
+    the legend's box (so the box need not be laid out again, as ``get_window_extent`` does)."""
+    patch = leg.legendPatch
+    return patch.get_bbox().transformed(patch.get_transform())
+
+
 @contextlib.contextmanager
 def _ticks_once(fig):
     """For the duration (one draw of ``fig``), each axis computes its ticks and their labels'
@@ -267,9 +274,8 @@ class _LegendStore:
         Legend.draw(leg, renderer)
         for a in artists:
             a.stale = False
-        patch = leg.legendPatch
-        box = patch.get_bbox().transformed(patch.get_transform())
-        pad = math.ceil(patch.get_linewidth() * renderer.dpi / 72 / 2) + 2
+        box = _legend_extent(leg)
+        pad = math.ceil(leg.legendPatch.get_linewidth() * renderer.dpi / 72 / 2) + 2
         h, w = pixels.shape[:2]
         r0, r1 = max(0, math.floor(h - box.y1) - pad), min(h, math.ceil(h - box.y0) + pad)
         c0, c1 = max(0, math.floor(box.x0) - pad), min(w, math.ceil(box.x1) + pad)

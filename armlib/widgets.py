@@ -51,7 +51,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from . import frames as _frames
-from .drawing import _PanelCanvas, png_bytes
+from .drawing import _legend_extent, _PanelCanvas, png_bytes
 
 __all__ = ["GainPanel", "slider", "log_slider", "steady_ylim"]
 
@@ -138,13 +138,6 @@ def _layers(fig):
                                          ax.artists))) for ax in axes]
     own = _data_artists(fig, (fig.lines, fig.patches, fig.texts, fig.images, fig.artists))
     return per_axes, own
-
-
-def _legend_extent(leg):
-    """A just-drawn legend's window extent: its frame, which ``Legend.draw`` sets to the extent of
-    the legend's box (so the box need not be laid out again, as ``get_window_extent`` does)."""
-    patch = leg.legendPatch
-    return patch.get_bbox().transformed(patch.get_transform())
 
 
 def _legend_key(leg):
@@ -386,6 +379,9 @@ class GainPanel:
         change its slider's value (the widget fires no update, so there is
         nothing to time).
         """
+        if fresh_texts and not full_draw:
+            raise ValueError("time_moves: fresh_texts=True needs full_draw=True (a blitted move "
+                             "draws only the data artists' texts)")
         renderer = getattr(self._agg, "renderer", None)          # the panel's, at its dpi
         texts = renderer.kept_texts() if renderer is not None else None
         start, records = self._snapshot(), []

@@ -253,6 +253,8 @@ def test_time_moves_counts_and_restores(panel):
 
 
 def test_time_moves_rejects_bad_moves(panel):
+    with pytest.raises(ValueError, match="fresh_texts=True needs full_draw=True"):
+        panel.time_moves([("k", 1.01)], fresh_texts=True)
     with pytest.raises(ValueError, match="names slider 'K'"):
         panel.time_moves([("K", 1.5)])
     with pytest.raises(ValueError, match="leaves the slider at 1.0"):
