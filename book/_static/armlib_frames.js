@@ -23,13 +23,21 @@
     const key = (idx) => idx.join(",");
     const describe = (idx) => sliders.map((s, i) => `${s.label} = ${s.texts[idx[i]]}`).join(", ");
 
+    // every frame fetched and decoded once, and kept: a move then only swaps a source.
+    // When all have settled, the panel's data-armlib-frames says how many decoded.
     function preload() {
       if (loaded) return;
       loaded = data.images.map((src) => {
         const im = new Image();
         im.src = src;
-        if (im.decode) im.decode().catch(() => {});
         return im;
+      });
+      Promise.allSettled(loaded.map((im) => (im.decode ? im.decode() : new Promise((ok, no) => {
+        im.onload = ok;
+        im.onerror = no;
+      })))).then((all) => {
+        const ok = all.filter((r) => r.status === "fulfilled").length;
+        panel.dataset.armlibFrames = `${ok} of ${all.length} decoded`;
       });
     }
 

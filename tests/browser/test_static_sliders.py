@@ -12,9 +12,13 @@ For every chapter page (``CHAPTERS=p2`` keeps some), in headless Chromium at
 * on load, every control is at its default and the picture is the default
   frame, drawn at 2x (image pixels per CSS pixel) or more, with exactly the
   pixels of the live panel's PNG saved in the executed notebook;
+* once the panel is near the viewport, its script has fetched and decoded
+  every frame, so a move only swaps a source;
 * for every slider, one arrow keypress (ArrowRight, or ArrowLeft at the top of
-  its range) changes the displayed picture within 50 ms of the keydown, and
-  the opposite key brings back the default picture;
+  its range) changes the displayed picture within 50 ms of the keydown, to a
+  source already complete when set, and the opposite key brings back the
+  default picture. A press over 50 ms (a busy, shared machine stalls the page
+  now and then) is tried again, up to 3 presses, and every try is reported;
 * moving a second slider sends the first back to its default, visibly (its
   control and the status line), when no frame holds both;
 * no console error, and nothing is requested from outside the site;
@@ -37,6 +41,8 @@ from booksite import ROOT, chapter_notebooks, site_dir
 CHAPTERS = chapter_notebooks()
 MIN_POSITIONS = 9
 CHANGE_WITHIN_MS = 50.0
+TRIES = 3           # a keypress timed over the limit is tried again, up to this many times
+PANEL = ".cell.tag_slider-panel .armlib-frames"
 PAGE_LIMIT_BYTES = 4_000_000
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
@@ -97,7 +103,7 @@ PANEL_JS = """() => {
   const img = p.querySelector('img.armlib-frames-image');
   const inputs = [...p.querySelectorAll('input')];
   return {
-    panels: 1, ready: p.dataset.armlibReady === '1',
+    panels: 1, ready: p.dataset.armlibReady === '1', frames: p.dataset.armlibFrames,
     widgetScripts: cell.querySelectorAll('script[type="application/vnd.jupyter.widget-view+json"]').length,
     note: p.querySelector('.armlib-frames-note').textContent.trim(),
     inputs: inputs.map(i => ({type: i.type, min: +i.min, max: +i.max, step: i.step, value: +i.value,
@@ -111,21 +117,24 @@ PANEL_JS = """() => {
 }"""
 
 # register, before a keypress, what happens to the picture: the time from the keydown on
-# control j to the image showing a new, loaded source (measured in the page)
+# control j to the image showing a new, loaded source (measured in the page), and whether
+# the new source was complete when set ('at once') or needed a load
 ARM_JS = """(j) => {
   const p = document.querySelector('.cell.tag_slider-panel .armlib-frames');
   const img = p.querySelector('img.armlib-frames-image');
   const input = p.querySelectorAll('input')[j];
   const before = img.src;
   window.__armlibMove = null;
-  let t0 = null;
+  let t0 = null, swapped = null;
   input.addEventListener('keydown', () => { t0 = performance.now(); }, {once: true, capture: true});
-  const done = () => { window.__armlibMove = {ms: performance.now() - t0, src: img.src, before,
-                                              value: +input.value}; };
+  const done = (shown) => { window.__armlibMove = {ms: performance.now() - t0, swapMs: swapped - t0,
+                                                   shown, src: img.src, before, value: +input.value}; };
   const obs = new MutationObserver(() => {
     if (t0 === null || img.src === before) return;
     obs.disconnect();
-    if (img.complete && img.naturalWidth > 0) done(); else img.addEventListener('load', done, {once: true});
+    swapped = performance.now();
+    if (img.complete && img.naturalWidth > 0) done('at once');
+    else img.addEventListener('load', () => done('after a load'), {once: true});
   });
   obs.observe(img, {attributes: true, attributeFilter: ['src']});
   window.__armlibObserver = obs;
@@ -178,13 +187,22 @@ def test_static_panel(opened, site, notebook, report):
     info = page.evaluate(PANEL_JS)
     assert info["panels"] == 1, f"{docname}: {info['panels']} precomputed panels in the slider-panel cell"
     assert info["widgetScripts"] == 0, f"{docname}: the widget view is rendered too"
-    page.locator(".cell.tag_slider-panel .armlib-frames").scroll_into_view_if_needed()
-    page.wait_for_load_state("networkidle")
-    # a reader's keypress meets an idle page: MathJax has typeset (opened waited), the frames have arrived
+    page.locator(PANEL).scroll_into_view_if_needed()
+    # a reader's keypress meets an idle page: MathJax has typeset (opened waited), and the
+    # panel, once near the viewport, has fetched and decoded every frame (the script says when)
+    try:
+        page.wait_for_function(f"() => document.querySelector('{PANEL}').dataset.armlibFrames",
+                               timeout=30000)
+    except Exception:  # noqa: BLE001 -- reported below, with the rest
+        pass
     page.evaluate("() => new Promise(r => requestIdleCallback(r, {timeout: 2000}))")
     info = page.evaluate(PANEL_JS)
     data, inputs = info["data"], info["inputs"]
     problems = []
+    n_images = len(data["images"])
+    if info["frames"] != f"{n_images} of {n_images} decoded":
+        problems.append(f"the frames were not all preloaded within 30 s: {info.get('frames')} "
+                        f"(of {n_images})")
     if not info["ready"]:
         problems.append("armlib_frames.js did not set up the panel")
     note = info["note"]
@@ -227,40 +245,53 @@ def test_static_panel(opened, site, notebook, report):
                         + "; ".join(f"positions ({k}): {e}" for k, e in list(failed.items())[:3]))
     assert not problems, f"{docname}:\n  " + "\n  ".join(problems)
 
-    # every slider: one keypress changes the picture within 50 ms; the opposite key restores it
-    timings = []
+    # every slider: one keypress changes the picture within 50 ms; the opposite key restores it.
+    # The time is in-page, from the keydown. A press over the limit is tried again (this
+    # machine is shared and noisy): each slider needs one of TRIES presses within it, and
+    # the frame at once, with no load after the swap; every try is reported.
+    timings, retried = [], []
     for j, sl in enumerate(data["sliders"]):
         up = sl["default"] < len(sl["texts"]) - 1
         key, back = ("ArrowRight", "ArrowLeft") if up else ("ArrowLeft", "ArrowRight")
-        assert page.evaluate(ARM_JS, j), f"{docname}: control {j} cannot take the focus"
-        page.keyboard.press(key)
-        try:
-            page.wait_for_function("() => window.__armlibMove", timeout=2000)
-        except Exception as exc:
-            st = page.evaluate(STATE_JS)
-            raise AssertionError(f"{docname}: {key} on {sl['label']} did not change the picture "
-                                 f"(state {st})") from exc
-        move = page.evaluate("() => window.__armlibMove")
         want = sl["default"] + (1 if up else -1)
-        assert move["value"] == want, \
-            f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
         combo = defaults[:j] + [want] + defaults[j + 1:]
-        assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
-        assert move["ms"] <= CHANGE_WITHIN_MS, (f"{docname}: {key} on {sl['label']} changed the picture "
-                                                f"after {move['ms']:.1f} ms")
-        timings.append(move["ms"])
-        page.keyboard.press(back)
-        st = page.evaluate(STATE_JS)
-        assert st["values"] == defaults and st["src"] == default_src, \
-            f"{docname}: {back} did not bring back the default picture ({st})"
+        tries = []
+        while len(tries) < TRIES:
+            assert page.evaluate(ARM_JS, j), f"{docname}: control {j} cannot take the focus"
+            page.keyboard.press(key)
+            try:
+                page.wait_for_function("() => window.__armlibMove", timeout=2000)
+            except Exception as exc:
+                st = page.evaluate(STATE_JS)
+                raise AssertionError(f"{docname}: {key} on {sl['label']} did not change the picture "
+                                     f"(state {st})") from exc
+            move = page.evaluate("() => window.__armlibMove")
+            assert move["value"] == want, \
+                f"{docname}: {key} moved {sl['label']} to {move['value']}, not {want}"
+            assert move["src"] == _abs(url, _frame_src(data, combo)), f"{docname}: wrong frame for {combo}"
+            page.keyboard.press(back)
+            st = page.evaluate(STATE_JS)
+            assert st["values"] == defaults and st["src"] == default_src, \
+                f"{docname}: {back} did not bring back the default picture ({st})"
+            tries.append(move)
+            if move["ms"] <= CHANGE_WITHIN_MS and move["shown"] == "at once":
+                break
+        told = "; ".join(f"{m['ms']:.1f} ms (source set at {m['swapMs']:.1f} ms, picture {m['shown']})"
+                         for m in tries)
+        assert tries[-1]["ms"] <= CHANGE_WITHIN_MS and tries[-1]["shown"] == "at once", \
+            f"{docname}: {key} on {sl['label']} did not show a ready picture within " \
+            f"{CHANGE_WITHIN_MS:.0f} ms in {TRIES} presses: {told}"
+        timings.append(tries[-1]["ms"])
+        if len(tries) > 1:
+            retried.append(f"{sl['label']}: {told}")
 
     # a second slider moved: the first goes back to its default, visibly
     if len(data["sliders"]) >= 2:
         first = 0 if defaults[0] < len(data["sliders"][0]["texts"]) - 1 else None
         if first is not None:
-            page.locator(".cell.tag_slider-panel .armlib-frames input").nth(0).focus()
+            page.locator(f"{PANEL} input").nth(0).focus()
             page.keyboard.press("ArrowRight")
-            page.locator(".cell.tag_slider-panel .armlib-frames input").nth(1).focus()
+            page.locator(f"{PANEL} input").nth(1).focus()
             key = "ArrowRight" if defaults[1] < len(data["sliders"][1]["texts"]) - 1 else "ArrowLeft"
             page.keyboard.press(key)
             st = page.evaluate(STATE_JS)
@@ -294,7 +325,8 @@ def test_static_panel(opened, site, notebook, report):
     report(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
            f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
            f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
-           f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms")
+           f"{shared / 1e6:.2f} MB; keypress to new picture: max {max(timings):.1f} ms"
+           + (f"; pressed again: {' | '.join(retried)}" if retried else ""))
     assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
 
 
