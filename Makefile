@@ -10,7 +10,7 @@
 # make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors; its config is .chapter-p2.yml while it builds)
 # make lab  : JupyterLab on notebooks/, for the gain sliders; saves no outputs (lab/jupyter_server_config.py);
 #             as root it adds --allow-root; more options with ARGS, e.g. make lab ARGS="--no-browser --port=8899"
-# make bench: python -m armlib.bench
+# make bench: tools/bench.py
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -205,7 +205,7 @@ lab: $(STAMP)
 	$(VENV)/bin/jupyter lab --config=$(CURDIR)/lab/jupyter_server_config.py $(if $(filter 0,$(LAB_UID)),--allow-root) $(ARGS) notebooks/
 
 bench: $(STAMP)
-	$(PY) -m armlib.bench
+	$(PY) tools/bench.py
 
 clean:
 	rm -rf _build .pytest_cache

@@ -39,7 +39,7 @@ sphinx:
     - sphinx-mathjax-offline
   local_extensions:
     offline_pages: book/_ext  # de-duplicated scripts, no CDN stylesheet from to_jshtml
-    static_panels: book/_ext  # the gain-slider panels' precomputed frames (armlib.frames)
+    static_panels: book/_ext  # the gain-slider panels' precomputed frames (armlib.notebook.frames)
   config:
     html_context:
       default_mode: light  # without it sphinx-book-theme logs "invalid theme mode"
@@ -50,7 +50,7 @@ sphinx:
     # embed manager from a CDN to every page whose notebook carries widget
     # state. No widget JS is loaded: a gain-slider panel's output carries,
     # beside the live widget view (JupyterLab shows that), an HTML panel of
-    # precomputed frames (armlib.frames, made during this build only), and the
+    # precomputed frames (armlib.notebook.frames, made during this build only), and the
     # widget view is taken out of the HTML ranking so that the page shows it.
     nb_ipywidgets_js: {}
     nb_mime_priority_overrides:

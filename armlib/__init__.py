@@ -1,18 +1,25 @@
-"""armlib: the thin shared module under the book's notebooks.
+"""armlib: the thin shared package under the book's notebooks, in four layers.
 
-Models (``PlanarArm``, ``TwoLinkArm``, ``Pendulum``), their sympy derivation
-(:mod:`armlib.symbolic`), reference trajectories, the adaptive controllers and
-one closed-loop simulator.
+``models`` (the sympy derivation, the arms, the pendulum, the references), ``laws``
+(the control laws and the checks of their proofs), ``sim`` (the simulator) and
+``notebook`` (gain-slider panels, glued numbers); each imports only those before it.
+The chapters import everything from here.
 """
 
-from .arm import PlanarArm, TwoLinkArm
-from .control import AdaptivePD, AdaptiveTracking
-from .pendulum import Pendulum
-from .projection import project
-from .simulate import SimResult, SimulationError, simulate
-from .trajectory import Trajectory
+from .laws import (AdaptivePD, AdaptiveTracking, TwoSpringImpedance, derivative_mismatch, excitation_gram,
+                   max_increase, project, self_motion_direction, two_spring_law)
+from .models import DampedModel, Pendulum, PlanarArm, Trajectory, TwoLinkArm, damping_regressor, symbolic
+from .models.symbolic import (matrix_symbols, pendulum_regressor, planar_dynamics, planar_kinematics,
+                              two_link_parameters, two_link_regressor, vector_symbols)
+from .notebook import GainPanel, glue_num, log_slider, slider, steady_ylim
+from .sim import Sensor, SimResult, SimulationError, simulate
 
 __all__ = [
-    "PlanarArm", "TwoLinkArm", "Pendulum", "AdaptiveTracking", "AdaptivePD", "project",
-    "Trajectory", "simulate", "SimResult", "SimulationError",
+    "symbolic", "planar_kinematics", "planar_dynamics", "two_link_parameters", "two_link_regressor",
+    "pendulum_regressor", "matrix_symbols", "vector_symbols",
+    "PlanarArm", "TwoLinkArm", "Pendulum", "DampedModel", "damping_regressor", "Trajectory",
+    "AdaptiveTracking", "AdaptivePD", "TwoSpringImpedance", "self_motion_direction", "two_spring_law",
+    "project", "excitation_gram", "max_increase", "derivative_mismatch",
+    "simulate", "SimResult", "SimulationError", "Sensor",
+    "GainPanel", "slider", "log_slider", "steady_ylim", "glue_num",
 ]

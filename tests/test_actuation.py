@@ -1,4 +1,4 @@
-"""armlib.actuation: actuator torque limits and the sampled, noisy sensor, as simulate options."""
+"""armlib.sim.sampled: actuator torque limits and the sampled, noisy sensor, as simulate options."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from armlib import AdaptiveTracking, SimulationError, Trajectory, TwoLinkArm, simulate
-from armlib.actuation import Sensor, TorqueLimit
+from armlib.sim.sampled import Sensor, TorqueLimit
 
 P = np.diag([1.0, 1.0, 1.0, 1000.0, 1000.0])
 

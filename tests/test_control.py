@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 
 from armlib import AdaptivePD, AdaptiveTracking, TwoLinkArm, Trajectory, simulate
-from armlib.lyapunov import derivative_mismatch, max_increase
+from armlib.laws.lyapunov import derivative_mismatch, max_increase
 
 
 def test_adaptive_pd_with_Kp_equal_Lambda_KD_is_the_slotine_li_law(rng):

@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 
 from armlib import AdaptivePD, TwoLinkArm, Trajectory, simulate
-from armlib.damping import DampedModel, damping_regressor
+from armlib.models.damping import DampedModel, damping_regressor
 
 D_FULL = np.array([[2.0, 0.5], [0.5, 1.0]])
 
@@ -77,7 +77,7 @@ def test_exact_estimate_tracks_perfectly_on_the_damped_plant():
 
 
 def test_symbolic_regressor_matches_the_numeric_one(rng):
-    """The fused simulator (armlib.fast) uses symbolic_regressor: it must be the same Y."""
+    """The fused simulator (armlib.sim.fused) uses symbolic_regressor: it must be the same Y."""
     model = DampedModel(TwoLinkArm(D=D_FULL))
     Y_expr, (q, dq, dqr, ddqr) = model.symbolic_regressor()
     assert Y_expr.shape == (2, 8)

@@ -1,4 +1,4 @@
-"""armlib.drawing: the panel's canvas draws matplotlib's own pixels (kept texts, kept legends,
+"""armlib.notebook.drawing: the panel's canvas draws matplotlib's own pixels (kept texts, kept legends,
 ticks laid out once), and its PNG encoder."""
 
 import io
@@ -15,8 +15,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from armlib import drawing  # noqa: E402
-from armlib.drawing import _PanelCanvas, png_bytes  # noqa: E402
+from armlib.notebook import drawing  # noqa: E402
+from armlib.notebook.drawing import _PanelCanvas, png_bytes  # noqa: E402
 
 T = np.linspace(0.0, 10.0, 301)
 

@@ -1,4 +1,4 @@
-"""armlib.events: the projection's switching located as events.
+"""armlib.sim.events: the projection's switching located as events.
 
 Scalar cases with exact solutions (a^' = u(t) projected onto a box is the
 reflection of the integral of u), and Problem 4's transient through
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from armlib import AdaptiveTracking, Pendulum, Trajectory, simulate
-from armlib.events import solve_projected
-from armlib.projection import _excursion
+from armlib.sim.events import solve_projected
+from armlib.laws.projection import _excursion
 
 
 def _scalar(u, a0, lower, upper=None, t_final=30.0, rtol=1e-9, **kw):

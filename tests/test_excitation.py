@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from armlib import Pendulum, Trajectory, TwoLinkArm
-from armlib.damping import DampedModel
-from armlib.excitation import excitation_gram
+from armlib.models.damping import DampedModel
+from armlib.laws.excitation import excitation_gram
 
 
 def test_rest_gives_duration_times_the_gravity_block():

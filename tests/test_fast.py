@@ -1,10 +1,10 @@
-"""The fused right-hand side (armlib.fast) reproduces the generic loop."""
+"""The fused right-hand side (armlib.sim.fused) reproduces the generic loop."""
 
 import numpy as np
 import pytest
 
 from armlib import AdaptivePD, AdaptiveTracking, Pendulum, TwoLinkArm, Trajectory, simulate
-from armlib.fast import compile_closed_loop
+from armlib.sim.fused import compile_closed_loop
 
 
 def cases():

@@ -1,4 +1,4 @@
-"""Precomputed slider frames (armlib.frames) and the panel's two renderings.
+"""Precomputed slider frames (armlib.notebook.frames) and the panel's two renderings.
 
 The central check: every frame of a panel's static rendering has exactly the
 pixels of the live panel's PNG after ``redraw`` at those gains (a new panel at
@@ -19,8 +19,8 @@ import pytest
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from armlib import frames  # noqa: E402
-from armlib.widgets import GainPanel, log_slider, slider  # noqa: E402
+from armlib.notebook import frames  # noqa: E402
+from armlib.notebook.panel import GainPanel, log_slider, slider  # noqa: E402
 from test_widgets import make_figure, pixels  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -1,14 +1,14 @@
-"""Problem 1's two-spring impedance law (armlib.impedance): the law, its fused code, its inputs."""
+"""Problem 1's two-spring impedance law (armlib.laws.impedance): the law, its fused code, its inputs."""
 
 import numpy as np
 import pytest
 import sympy as sp
 
 from armlib import PlanarArm, simulate
-from armlib.fast import compile_closed_loop
-from armlib.impedance import TwoSpringImpedance, self_motion_direction, two_spring_law
-from armlib.symbolic import matrix_symbols, vector_symbols
-from armlib.lyapunov import derivative_mismatch, max_increase
+from armlib.sim.fused import compile_closed_loop
+from armlib.laws.impedance import TwoSpringImpedance, self_motion_direction, two_spring_law
+from armlib.models.symbolic import matrix_symbols, vector_symbols
+from armlib.laws.lyapunov import derivative_mismatch, max_increase
 
 L = np.array([1.0, 0.8, 0.6, 0.4])
 M = np.array([2.0, 1.5, 1.0, 0.5])

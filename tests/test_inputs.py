@@ -8,7 +8,7 @@ import sympy as sp
 
 from armlib import (AdaptivePD, AdaptiveTracking, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
                     Trajectory, simulate)
-from armlib.symbolic import matrix_symbols, vector_symbols
+from armlib.models.symbolic import matrix_symbols, vector_symbols
 
 GOOD = dict(l=[1, 1], m=[1, 1], lc=[0.5, 0.5], I=[0.1, 0.1])
 
@@ -341,7 +341,7 @@ def test_trajectory_rejects_foreign_symbols():
                                    ["t**2"], np.array(["t**2"]), sp.Matrix([sp.Symbol("t") ** 2])])
 def test_trajectory_reads_strings_and_a_users_own_t(exprs):
     """Case 14: "t**2" or sympy.Symbol('t') said "may depend on t only; t**2 has {t}"."""
-    from armlib.trajectory import t
+    from armlib.models.trajectory import t
     ref = Trajectory(exprs)
     assert ref.n == 1 and ref.q_d[0] == t**2 and ref.q_d.free_symbols == {t}
     q_d, dq_d, ddq_d = ref(3.0)
@@ -548,8 +548,8 @@ def test_symbol_helpers_reject_bad_arguments(call, match):
 
 @pytest.mark.parametrize("value", [True, 2.0, "2", None, 0])
 def test_symbolic_sizes_refuse_bools_and_floats_even_when_cached(value):
-    from armlib.damping import damping_regressor
-    from armlib.symbolic import planar_dynamics, planar_kinematics
+    from armlib.models.damping import damping_regressor
+    from armlib.models.symbolic import planar_dynamics, planar_kinematics
     for fn in (planar_kinematics, planar_dynamics, damping_regressor):
         fn(1), fn(2)                    # cached: True == 1 and 2.0 == 2 must not be served from the cache
         with pytest.raises(ValueError, match="n must be a positive integer"):
@@ -575,7 +575,7 @@ def test_vector_symbols_of_a_name_ending_in_a_digit():
     ("p_x", True, "real number"), ("", 1.0, "key"), (3, 1.0, "key"),
 ])
 def test_glue_num_rejects_what_the_prose_must_not_print(key, value, match):
-    from armlib.book import glue_num
+    from armlib.notebook.glue import glue_num
 
     with pytest.raises(ValueError, match=match):
         glue_num(key, value)

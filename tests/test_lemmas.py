@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from armlib.symbolic import christoffel_C, vector_symbols
+from armlib.models.symbolic import christoffel_C, vector_symbols
 
 
 def _generic_H(q, n):

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 from armlib import Pendulum, PlanarArm, TwoLinkArm, simulate
-from armlib.symbolic import planar_dynamics
+from armlib.models.symbolic import planar_dynamics
 
 
 def four_link():

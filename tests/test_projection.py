@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from armlib import AdaptiveTracking, Pendulum, Trajectory, project, simulate
-from armlib.projection import _excursion
+from armlib.laws.projection import _excursion
 
 
 def _random_case(rng):
@@ -124,7 +124,7 @@ def test_controller_rejects_bad_bounds(kw, match):
 
 def test_projected_run_stays_in_the_set_and_tracks():
     """From a^(0) = [0, 0, 8] the free estimate leaves {a1, a2 >= 0, a3 >= 1}; the projected
-    one stays in it (armlib.events locates the switching) and the tracking error still decays."""
+    one stays in it (armlib.sim.events locates the switching) and the tracking error still decays."""
     ref = Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
     lower = np.array([0.0, 0.0, 1.0])
     runs = {}

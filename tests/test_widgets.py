@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from armlib.drawing import _legend_extent, _PanelRenderer  # noqa: E402
-from armlib.widgets import GainPanel, log_slider, slider, steady_ylim  # noqa: E402
+from armlib.notebook.drawing import _legend_extent, _PanelRenderer  # noqa: E402
+from armlib.notebook.panel import GainPanel, log_slider, slider, steady_ylim  # noqa: E402
 
 T = np.linspace(0.0, 10.0, 301)
 

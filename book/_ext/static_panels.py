@@ -1,4 +1,4 @@
-"""The gain-slider panels of the static book (``armlib.frames``): made, then shipped.
+"""The gain-slider panels of the static book (``armlib.notebook.frames``): made, then shipped.
 
 * ``builder-inited`` (HTML builders): ``ARMLIB_FRAMES=1`` goes into the
   environment of the kernels that myst-nb starts, so a displayed ``GainPanel``
@@ -27,7 +27,7 @@ import re
 
 from sphinx.application import Sphinx
 
-ENV = "ARMLIB_FRAMES"          # armlib.frames.ENV (not imported: the book build needs no armlib)
+ENV = "ARMLIB_FRAMES"          # armlib.notebook.frames.ENV (not imported: the book build needs no armlib)
 JS = "armlib_frames.js"
 FRAMES_DIR = "_images/armlib-frames"
 _PANEL = re.compile(r'<div class="armlib-frames".*?class="armlib-frames-data">.*?</script></div>', re.S)

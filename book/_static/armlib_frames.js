@@ -1,4 +1,4 @@
-// Gain-slider panels of precomputed frames (armlib.frames), for the static book.
+// Gain-slider panels of precomputed frames (armlib.notebook.frames), for the static book.
 // Plain <input type="range"> controls swap pictures that the build rendered with
 // the live panel's own code. No library, no request beyond the page's own frames,
 // which are fetched once the panel comes near the viewport (or is used).

@@ -15,7 +15,7 @@ The chapters run as a student runs them, without precomputed frames; each
 live PNG must be drawn at twice its CSS size. One small extra notebook, run in
 the same JupyterLab, turns frames on (ARMLIB_FRAMES=1, as the book build does)
 before it shows a panel: its output must carry both renderings (the widget
-view and the precomputed HTML panel of ``armlib.frames``), and JupyterLab must
+view and the precomputed HTML panel of ``armlib.notebook.frames``), and JupyterLab must
 show the live widget only. (Making frames for all four chapters here as well
 would only repeat, at about 20 s of CPU, what the book build does.)
 """
@@ -52,7 +52,7 @@ LAB_SETTINGS = {
 TWO_RENDERINGS = "two_renderings.ipynb"
 TWO_RENDERINGS_SOURCE = [
     "import os\nos.environ['ARMLIB_FRAMES'] = '1'   # as the book build's kernels have it",
-    "import matplotlib.pyplot as plt\nfrom armlib.widgets import GainPanel, slider\n"
+    "import matplotlib.pyplot as plt\nfrom armlib.notebook.panel import GainPanel, slider\n"
     "fig, ax = plt.subplots(figsize=(3, 2))\nline, = ax.plot([0, 1], [0, 1])\nax.set_ylim(-5, 5)\n"
     "def redraw(a):\n    line.set_ydata([0, a])\nplt.close(fig)",
     "GainPanel(fig, redraw, a=slider(1.0, -4.0, 4.0, 1.0))",

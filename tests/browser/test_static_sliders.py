@@ -350,7 +350,7 @@ def test_panel_logic_on_a_synthetic_panel(browser, tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from armlib.widgets import GainPanel, slider
+    from armlib.notebook.panel import GainPanel, slider
 
     fig, ax = plt.subplots(figsize=(2, 1))
     line, = ax.plot([0, 1], [0, 1])

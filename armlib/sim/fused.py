@@ -16,7 +16,7 @@ form (then the simulator uses the generic loop), and the simulator checks
 the fused right-hand side against the generic one before trusting it.
 
 A controller with no state and no reference whose law is a function of
-(q, q') alone (:class:`armlib.impedance.TwoSpringImpedance`) is fused the
+(q, q') alone (:class:`armlib.laws.impedance.TwoSpringImpedance`) is fused the
 same way, but only its torque: ``_law`` runs on the controller's symbolic
 model arm, and the plant's own ``forward`` turns the torque into q''.
 A four-link plant has no small symbolic inverse of H, so this keeps the
@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from .projection import _project
-from .symbolic import matrix_symbols, vector_symbols
-from .trajectory import t as t_sym
+from ..laws.projection import _project
+from ..models.symbolic import matrix_symbols, vector_symbols
+from ..models.trajectory import t as t_sym
 
 __all__ = ["compile_closed_loop", "FusedLoop", "FusedTorque"]
 
@@ -182,8 +182,8 @@ def compile_closed_loop(plant, controller, reference):
     when the controller's ``__call__`` or ``nominal`` is not the shared one (a
     subclass that changes the loop there is honoured by the generic loop).
     """
-    from .control import _SlidingAdaptive
-    from .impedance import TwoSpringImpedance
+    from ..laws.adaptive import _SlidingAdaptive
+    from ..laws.impedance import TwoSpringImpedance
 
     if isinstance(controller, TwoSpringImpedance):
         if reference is not None or type(controller).__call__ is not TwoSpringImpedance.__call__:

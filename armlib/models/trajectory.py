@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .checks import real_array, vector
+from .._checks import real_array, vector
 
 __all__ = ["Trajectory", "t"]
 
@@ -43,7 +43,7 @@ def _expression(name: str, e) -> sp.Expr:
 
 
 class Trajectory:
-    """q_d(t), q'_d(t), q''_d(t) from sympy expressions in ``armlib.trajectory.t``.
+    """q_d(t), q'_d(t), q''_d(t) from sympy expressions in ``armlib.models.trajectory.t``.
 
     The derivatives are taken by sympy, so only q_d is ever written down. An
     expression may also be a string (``"2*(1 - exp(-t))"``) or use a symbol of

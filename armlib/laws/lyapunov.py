@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import vector
+from .._checks import vector
 
 __all__ = ["max_increase", "derivative_mismatch"]
 

@@ -1,4 +1,4 @@
-"""``python -m armlib.bench``: armlib's closed loop against the straightforward one.
+"""``python -m tools.bench``: armlib's closed loop against the straightforward one.
 
 Case "p2-10s": the Problem 2 loop (reference plant, theta_d1 = 2(1 - e^-t),
 theta_d2 = 3(1 - e^-2t), a^(0) = 0, q(0) = q'(0) = 0, Lambda = 5 I, K_D = 10 I,
@@ -34,7 +34,7 @@ per move (what the wall time would be on an otherwise idle machine).
 Target: ``median_ms`` <= 100 in both cases.
 
 Case "p4-projection-30s": Problem 4's projected transient through ``simulate``,
-whose switching is located as events (:mod:`armlib.events`), against the same
+whose switching is located as events (:mod:`armlib.sim.events`), against the same
 fused right-hand side integrated straight through the switching (see
 :func:`p4_case`).
 
@@ -119,7 +119,7 @@ def _straightforward(m1=1.0, m2=1.0, l1=1.0, lc1=0.5, lc2=0.5, I1=0.1, I2=0.1, g
 
 
 def _armlib_case():
-    from . import AdaptiveTracking, Trajectory, TwoLinkArm, simulate
+    from armlib import AdaptiveTracking, Trajectory, TwoLinkArm, simulate
 
     arm, ref = TwoLinkArm(), Trajectory.problem2()
     ctrl = AdaptiveTracking(arm, Lambda=5.0, K_D=10.0, P=0.1)
@@ -159,12 +159,13 @@ def p2_case() -> dict:
 def p4_case(rtol: float = 1e-8) -> dict:
     """Case "p4-projection-30s": the chapter's transient (J = 1, b = 0.2, mgl = 3,
     q_d = sin t + 0.5 sin 2.3t, a^(0) = (0, 0, 8), bounds (0, 0, 1), 30 s, 3001
-    points, DOP853 at rtol 1e-8). ``events_ms`` is ``simulate`` (armlib.events);
+    points, DOP853 at rtol 1e-8). ``events_ms`` is ``simulate`` (armlib.sim.events);
     ``inline_ms`` integrates the same fused, projected right-hand side straight
     through the switching with ``solve_ivp``, as simulate did before. Both report
     nfev and how far the returned estimate leaves the set."""
-    from . import AdaptiveTracking, Pendulum, Trajectory, fast, simulate
-    from .projection import _excursion
+    from armlib import AdaptiveTracking, Pendulum, Trajectory, simulate
+    from armlib.sim import fused as fast
+    from armlib.laws.projection import _excursion
 
     pend, ref = Pendulum(J=1.0, b=0.2, mgl=3.0), Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
     lower = np.array([0.0, 0.0, 1.0])
@@ -225,7 +226,7 @@ def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> list[dict]:
     import nbformat
     from nbclient import NotebookClient
 
-    from .frames import ENV
+    from armlib.notebook.frames import ENV
 
     case = {"case": "slider-" + path.name.split("_", 1)[0]}
     nb = nbformat.read(path, as_version=4)

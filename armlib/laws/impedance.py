@@ -18,7 +18,7 @@ the gravity compensation g(q) of the controller's model arm.
 
 The law is written once, in :func:`two_spring_law` (which
 :meth:`TwoSpringImpedance._law` calls), with operations that numpy arrays and
-sympy matrices share; :mod:`armlib.fast` runs the same lines on symbols and
+sympy matrices share; :mod:`armlib.sim.fused` runs the same lines on symbols and
 fuses the torque into the simulator's right-hand side,
 :meth:`TwoSpringImpedance.linearisation` differentiates them on complex
 numbers (complex step), and the chapter runs them on generic symbols to check
@@ -32,8 +32,8 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from . import symbolic
-from .checks import flag, spd_matrix, vector
+from ..models import symbolic
+from .._checks import flag, spd_matrix, vector
 
 __all__ = ["TwoSpringImpedance", "self_motion_direction", "two_spring_law"]
 

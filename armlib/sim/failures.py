@@ -1,6 +1,6 @@
 """How a simulation fails: the right-hand side as the solver sees it, and the error that says why.
 
-:class:`Watch` wraps the closed loop's right-hand side for :func:`armlib.simulate`:
+:class:`Watch` wraps the closed loop's right-hand side for :func:`armlib.sim.simulate`:
 it counts evaluations against the work cap and turns an arithmetic error into a
 :class:`Stop`; a strict watch (for the replay of a run that went non-finite) also
 checks every derivative and keeps the last finite time and state. :func:`report`

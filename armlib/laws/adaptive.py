@@ -4,10 +4,10 @@ q~ = q - q_d, q'_r = q'_d - Lambda q~, s = q' - q'_r = q~' + Lambda q~.
 
 Every controller is a callable ``(t, q, dq, z, ref) -> (tau, dz)`` where ``z``
 is its own state (here the estimate a^) and ``ref = (q_d, q'_d, q''_d)``;
-``armlib.simulate`` integrates plant and controller together.
+``armlib.sim.simulate`` integrates plant and controller together.
 
 Each law is written once, in ``_law``, with operations that numpy arrays and
-sympy matrices share; :mod:`armlib.fast` runs the same code on symbols to
+sympy matrices share; :mod:`armlib.sim.fused` runs the same code on symbols to
 generate the fused closed-loop right-hand side the simulator uses.
 """
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import flag, spd_matrix, vector
+from .._checks import flag, spd_matrix, vector
 from .projection import _bounds, _excursion, _project
 
 __all__ = ["AdaptiveTracking", "AdaptivePD"]
@@ -25,7 +25,7 @@ class _SlidingAdaptive:
     """What the adaptive laws share: q_r, s, the regressor and a^' = -P Y^T s.
 
     ``bounds = (lower, upper or None)`` projects a^' componentwise onto the
-    admissible set (:func:`armlib.projection.project`); it needs a diagonal P
+    admissible set (:func:`armlib.laws.projection.project`); it needs a diagonal P
     and an a_hat0 inside the set.
     """
 
@@ -106,8 +106,8 @@ class _SlidingAdaptive:
     def nominal(self, t, q, dq, z, ref):
         """(tau, u): the law with the nominal update u = -P Y^T s, not projected.
 
-        ``armlib.simulate`` integrates a projected law on this and locates the
-        projection's switching itself (:mod:`armlib.events`)."""
+        ``armlib.sim.simulate`` integrates a projected law on this and locates the
+        projection's switching itself (:mod:`armlib.sim.events`)."""
         a_hat = z if self.adapt else self._a_fixed
         tau, da = self._law(q, dq, a_hat, ref, self.model.regressor, self.gains)
         return tau, (da if self.adapt else z)
@@ -115,7 +115,7 @@ class _SlidingAdaptive:
     def __call__(self, t, q, dq, z, ref):
         tau, da = self.nominal(t, q, dq, z, ref)
         if self.adapt and self.bounds is not None:
-            # armlib.projection.project's law; the bounds were checked in __init__
+            # armlib.laws.projection.project's law; the bounds were checked in __init__
             da = _project(z, da, *self.bounds)
         return tau, da
 

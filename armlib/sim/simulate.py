@@ -10,15 +10,15 @@ about a tenth of ``solve_ivp``'s Python stepping, which matters because every
 slider move re-runs a simulation. Any ``scipy.integrate.solve_ivp`` method name
 ("RK45", "DOP853", "LSODA", "Radau", ...) is accepted too. A controller with
 parameter projection (``controller.bounds``) switches its update; the
-switching is located as events (:mod:`armlib.events`), between which the
+switching is located as events (:mod:`armlib.sim.events`), between which the
 solver, by default the one-step DOP853, sees a smooth right-hand side. When plant,
 controller and trajectory all have a symbolic form, the right-hand side is the
-fused code of :mod:`armlib.fast`, checked against the generic loop first.
+fused code of :mod:`armlib.sim.fused`, checked against the generic loop first.
 
 Before any work the arguments are checked (a ValueError names a bad one) and the
 controller, disturbance and reference are called once at t = 0, so that a wrong
 shape is reported here and not deep inside a solver. A run that stops raises the
-:class:`SimulationError` of :mod:`armlib.failures`, which also holds the watch
+:class:`SimulationError` of :mod:`armlib.sim.failures`, which also holds the watch
 over the right-hand side (work cap, non-finite values).
 """
 
@@ -32,9 +32,10 @@ from functools import partial
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
-from . import actuation, events, fast
+from . import events, sampled
+from .fused import compile_closed_loop
 from .failures import SimulationError, Stop, Watch, report
-from .checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
+from .._checks import flag, integer, positive_or_inf, positive_scalar, returned, time_grid, tolerance, vector
 
 __all__ = ["simulate", "SimResult", "SimulationError", "METHODS"]
 
@@ -105,9 +106,9 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     ``max_step`` positive, or inf for no limit; ``n_out`` in 2..1e6, or
     ``t_eval``, 1 to 1e6 increasing times in [0, t_final].
 
-    The plant side (:mod:`armlib.actuation`): ``tau_max`` (a number or one per
+    The plant side (:mod:`armlib.sim.sampled`): ``tau_max`` (a number or one per
     joint) saturates the actuators, and the result's ``tau`` is then the
-    applied torque; ``sensor`` (an :class:`armlib.actuation.Sensor`) makes the
+    applied torque; ``sensor`` (an :class:`armlib.sim.sampled.Sensor`) makes the
     loop a sampled one with noisy measurements, its plant integrated by RK4
     between samples (so ``method``, ``rtol``, ``atol`` and ``max_step`` do not
     apply, and ``method`` must be None).
@@ -135,7 +136,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         raise ValueError(f"method={method!r} does not apply to a sampled loop (sensor=...)")
     t_eval, method, rtol, atol, max_step = _solver_arguments(
         t_final, n_out, t_eval, method, rtol, atol, max_step, controller, 2 * n + z0.shape[0])
-    limit = None if tau_max is None else actuation.TorqueLimit(tau_max, n)
+    limit = None if tau_max is None else sampled.TorqueLimit(tau_max, n)
     max_nfev = integer("max_nfev", max_nfev, 1)
     max_seconds = positive_or_inf("max_seconds", max_seconds)
     fused = flag("fused", fused)
@@ -143,7 +144,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     desired = _reference_on(reference, t_eval, n)  # (q_d, q'_d, q''_d) on the grid, checked finite
     forward = plant.forward
     ref_at = reference if reference is not None else (lambda _t: None)
-    # a projected law runs on its nominal update; armlib.events locates the switching
+    # a projected law runs on its nominal update; armlib.sim.events locates the switching
     bounds = events.switching_bounds(controller)
     law = controller if bounds is None else controller.nominal
 
@@ -160,7 +161,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
     _probe(controller, disturbance, reference, n, q0, dq0, z0)
     if sensor is not None:
         try:
-            t_grid, X, tau, nfev = actuation.run_sampled(
+            t_grid, X, tau, nfev = sampled.run_sampled(
                 plant, controller, ref_at, x0, t_eval, t_final, sensor, limit, disturbance,
                 max_nfev, max_seconds)
         except Stop as stop:
@@ -169,7 +170,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out:
         return SimResult(t_grid, X[:, :n], X[:, n:2 * n], X[:, 2 * n:], tau, *desired, controller,
                          plant, nfev, {"fused": False, "method": "sampled", "sensor": sensor})
     plain = fused and disturbance is None and limit is None
-    loop = fast.compile_closed_loop(plant, controller, reference) if plain else None
+    loop = compile_closed_loop(plant, controller, reference) if plain else None
     f = generic if loop is None else loop.rhs if bounds is None else loop.nominal
     if loop is not None:
         _check_fused(f, generic, x0, t_final)
@@ -297,7 +298,7 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
 def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, projected):
     """(t, X, nfev, switches) on t_eval from the solver, or :class:`Stop` saying why it
     stopped. ``projected = (z_start, bounds)``: the estimate x[z_start:] is projected onto
-    the bounds, its switching located by :func:`armlib.events.solve_projected`
+    the bounds, its switching located by :func:`armlib.sim.events.solve_projected`
     (``switches`` lists them); None: no projection (``switches`` is None)."""
     switches = None
     with np.errstate(all="raise", under="ignore"), warnings.catch_warnings():
@@ -360,5 +361,5 @@ def _check_fused(fused_rhs, generic, x0, t_final):
         a = np.asarray(fused_rhs(t, x), float)
         b = generic(t, x)
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
-            raise RuntimeError(f"armlib.fast: fused right-hand side disagrees with the generic loop "
+            raise RuntimeError(f"armlib.sim.fused: fused right-hand side disagrees with the generic loop "
                                f"at t = {t}: {a} vs {b}")

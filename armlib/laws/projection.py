@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import positive_scalar, real_array
+from .._checks import positive_scalar, real_array
 
 __all__ = ["project"]
 

@@ -1,6 +1,6 @@
 """What lies between the control law and the plant: torque limits and a sampled, noisy sensor.
 
-Both are options of :func:`armlib.simulate`, on the plant side of the loop:
+Both are options of :func:`armlib.sim.simulate`, on the plant side of the loop:
 
 * ``simulate(..., tau_max=L)`` saturates the actuators, ``|tau_i| <= L_i``:
   the plant receives ``clip(tau, -L, L)`` of the commanded torque
@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .checks import integer, positive_scalar, positive_vector, real_array
+from .._checks import integer, positive_scalar, positive_vector, real_array
 from .failures import Stop, Watch
 
 __all__ = ["TorqueLimit", "Sensor", "run_sampled", "MAX_SAMPLES"]
@@ -111,9 +111,9 @@ def run_sampled(plant, controller, ref_at, x0, t_eval, t_final, sensor, limit=No
     the plant's right-hand-side evaluations (four per RK4 step).
 
     The plant's right-hand side runs under the work cap of
-    :class:`armlib.failures.Watch` (``max_nfev`` evaluations, ``max_seconds`` of
-    wall time), as a continuous run of :func:`armlib.simulate` does. The run
-    ends with a :class:`armlib.failures.Stop` at the work cap, or when the state
+    :class:`armlib.sim.failures.Watch` (``max_nfev`` evaluations, ``max_seconds`` of
+    wall time), as a continuous run of :func:`armlib.sim.simulate` does. The run
+    ends with a :class:`armlib.sim.failures.Stop` at the work cap, or when the state
     stops being finite (then with the last sample time and state at which it was
     finite); ``simulate`` turns it into its SimulationError.
     """

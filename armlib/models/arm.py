@@ -1,4 +1,4 @@
-"""Numeric planar arms generated from the sympy derivation in armlib.symbolic.
+"""Numeric planar arms generated from the sympy derivation in armlib.models.symbolic.
 
 ``PlanarArm`` is the general n-link model; ``TwoLinkArm`` is the book's
 reference plant with its grouped parameters ``a`` and regressor ``Y``.
@@ -15,7 +15,7 @@ import sympy as sp
 from scipy.linalg.lapack import dgesv as _gesv
 
 from . import symbolic
-from .checks import positive_scalar, positive_vector, spd_matrix, vector
+from .._checks import positive_scalar, positive_vector, spd_matrix, vector
 
 __all__ = ["PlanarArm", "TwoLinkArm"]
 
@@ -158,7 +158,7 @@ class PlanarArm:
     def symbolic_forward(self):
         """(q'' expression, (q, q', tau) symbols, parameter symbols, their values) or None.
 
-        Used by armlib.fast to fuse plant and controller into one generated
+        Used by armlib.sim.fused to fuse plant and controller into one generated
         right-hand side; only for n <= 2, where the symbolic solve is small.
         """
         if self.n > 2:
@@ -247,7 +247,7 @@ class TwoLinkArm(PlanarArm):
         return np.array(self._Y(q[0], q[1], dq[0], dq[1], dqr[0], dqr[1], ddqr[0], ddqr[1])).reshape(2, 5)
 
     def symbolic_regressor(self):
-        """(Y expression, (q, q', q'_r, q''_r) symbols): the regressor for armlib.fast."""
+        """(Y expression, (q, q', q'_r, q''_r) symbols): the regressor for armlib.sim.fused."""
         Y, _, dqr, ddqr = symbolic.two_link_regressor()
         k = symbolic.planar_kinematics(2)
         return Y, (list(k.q), list(k.dq), list(dqr), list(ddqr))

@@ -4,7 +4,7 @@ A constant damping matrix D enters the model linearly, so its entries are
 extra parameters. ``damping_regressor`` derives, with sympy, the columns
 ``Y_D(q'_r)`` with ``Y_D d = D q'_r`` as the Jacobian of ``D q'_r`` with
 respect to the free entries ``d`` of D; ``DampedModel`` appends them to a
-model's regressor, so the adaptive controllers of :mod:`armlib.control` use it
+model's regressor, so the adaptive controllers of :mod:`armlib.laws.adaptive` use it
 unchanged.
 
 >>> from armlib import TwoLinkArm
@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from .checks import spd_matrix, vector
+from .._checks import spd_matrix, vector
 
 __all__ = ["damping_regressor", "DampedModel"]
 
@@ -123,7 +123,7 @@ class DampedModel:
         return self.regressor(vector("q", q, n), vector("dq", dq, n), vector("dqr", dqr, n),
                               vector("ddqr", ddqr, n))
 
-    # -- symbolic form, for the fused closed loop of armlib.fast -----------
+    # -- symbolic form, for the fused closed loop of armlib.sim.fused -----------
     @property
     def symbolic_key(self):
         return (type(self), getattr(self.base, "symbolic_key", type(self.base)), self.n, self.kind)
@@ -131,7 +131,7 @@ class DampedModel:
     def symbolic_regressor(self):
         """(Y expression, (q, q', q'_r, q''_r) symbols): [Y_base, Y_D] on the base's symbols.
 
-        AttributeError if the base has no symbolic regressor (armlib.fast then
+        AttributeError if the base has no symbolic regressor (armlib.sim.fused then
         uses the generic loop).
         """
         Y_base, (q, dq, dqr, ddqr) = self.base.symbolic_regressor()

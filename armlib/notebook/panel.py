@@ -12,7 +12,7 @@ last expression of its cell:
 
 One output, two renderings. The displayed panel carries the live widget view
 (sliders and a PNG image, for a running kernel: JupyterLab shows it) and, when
-the book is built (``armlib.frames``; the book's Sphinx extension sets
+the book is built (``armlib.notebook.frames``; the book's Sphinx extension sets
 ``ARMLIB_FRAMES=1`` for its kernels), an HTML panel of precomputed frames,
 each rendered by this panel's own ``redraw`` and drawing code. The book's
 configuration takes the widget view out of the HTML ranking, so the static
@@ -29,12 +29,12 @@ again only when something it depends on changes (an axis limit, a label, a
 locator), and the last few of them are kept, so a move back to an earlier
 scale needs no new drawing. Every picture has this one make-up whatever the
 history of moves, so a blitted picture has exactly the pixels of a full draw
-of the same state (tested). The canvas (:mod:`armlib.drawing`) keeps what
+of the same state (tested). The canvas (:mod:`armlib.notebook.drawing`) keeps what
 a full draw would draw again unchanged: the glyph images of every text, and
 each legend's pixels, pasted where and as they were, and it lays each axis's
 ticks out once per draw: matplotlib's pixels, at about half the cost.
 ``steady_ylim`` rescales an axis only when the
-data leaves it or shrinks to a small part of it. ``python -m armlib.bench``
+data leaves it or shrinks to a small part of it. ``python -m armlib.tools.bench``
 measures blitted and full-draw moves for each chapter (the target is 100 ms).
 """
 
@@ -187,7 +187,7 @@ class GainPanel:
     Arguments: ``dpi`` is the figure's size on screen in CSS pixels per
     inch, ``density`` how many image pixels go to a CSS pixel (2: sharp
     text on high-density screens); ``blit=False`` draws the whole figure on
-    every update. For the static book (``armlib.frames``): ``frames``
+    every update. For the static book (``armlib.notebook.frames``): ``frames``
     (None: when ``ARMLIB_FRAMES=1``, as in the book build; True/False
     force it), ``positions`` per slider (>= 9), and ``grid``, a pair of slider
     names that also get every combination of ``grid_positions`` (>= 7) of
@@ -572,7 +572,7 @@ class GainPanel:
     _defaults = None
 
     def axes_for_frames(self) -> list:
-        """The sliders as ``armlib.frames.Axis``: positions over each live range, with the defaults."""
+        """The sliders as ``armlib.notebook.frames.Axis``: positions over each live range, with the defaults."""
         out = []
         grid = tuple(self.grid or ())
         for name, s in self.sliders.items():
@@ -598,7 +598,7 @@ class GainPanel:
         return out
 
     def static_html(self) -> str:
-        """The precomputed panel (``armlib.frames.static_panel``), rendered by this panel's ``redraw``.
+        """The precomputed panel (``armlib.notebook.frames.static_panel``), rendered by this panel's ``redraw``.
 
         Afterwards the panel is back at the values it showed before.
         """

@@ -9,7 +9,7 @@ import numpy as np
 import sympy as sp
 
 from . import symbolic
-from .checks import positive_scalar, vector
+from .._checks import positive_scalar, vector
 
 __all__ = ["Pendulum"]
 
@@ -66,12 +66,12 @@ class Pendulum:
         return np.array(self._Y(q[0], dq[0], dqr[0], ddqr[0])).reshape(1, 3)
 
     def symbolic_regressor(self):
-        """(Y expression, (q, q', q'_r, q''_r) symbols): the regressor for armlib.fast."""
+        """(Y expression, (q, q', q'_r, q''_r) symbols): the regressor for armlib.sim.fused."""
         Y, _, syms = symbolic.pendulum_regressor()
         return Y, tuple([s] for s in syms)
 
     def symbolic_forward(self):
-        """(q'' expression, (q, q', tau) symbols, parameter symbols, values) for armlib.fast."""
+        """(q'' expression, (q, q', tau) symbols, parameter symbols, values) for armlib.sim.fused."""
         return (*_symbolic_forward(), (self.J, self.b, self.mgl))
 
     def H(self, q) -> np.ndarray:

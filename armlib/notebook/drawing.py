@@ -1,4 +1,4 @@
-"""How a :class:`armlib.widgets.GainPanel` draws its figure: matplotlib's own pixels, at less cost.
+"""How a :class:`armlib.notebook.panel.GainPanel` draws its figure: matplotlib's own pixels, at less cost.
 
 A panel draws the same figure again and again with a few artists changed.
 The canvas (``_PanelCanvas``) makes that cheaper in three ways, each giving

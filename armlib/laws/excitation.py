@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import finite_scalar
+from .._checks import finite_scalar
 
 __all__ = ["excitation_gram"]
 

@@ -1,6 +1,6 @@
 """Symbolic derivations, done once with sympy: the single source of every formula.
 
-The book displays these expressions and the numeric models in :mod:`armlib.arm`
+The book displays these expressions and the numeric models in :mod:`armlib.models.arm`
 are generated from them, so no formula is typed twice.
 
 Conventions (book/notation.md): q1 is measured from the +x axis, each later
@@ -8,7 +8,7 @@ angle relative to the previous link, gravity acts along -y.
 
 Example
 -------
->>> from armlib.symbolic import planar_kinematics
+>>> from armlib.models.symbolic import planar_kinematics
 >>> kin = planar_kinematics(2)
 >>> kin.position[2]          # end of link 2, (x, y)
 Matrix([

@@ -1,7 +1,7 @@
 """The projection's switching located as solver events (Problem 4, eq:p4-projection).
 
 Integrated as one discontinuous right-hand side, the projected update of
-:mod:`armlib.projection` lets a step that crosses a bound carry the nominal
+:mod:`armlib.laws.projection` lets a step that crosses a bound carry the nominal
 update past it, and the dense output interpolate across the kink, so a
 returned estimate can lie outside the set by an amount that depends on the
 tolerance. Here every component of the estimate is instead, between two
@@ -37,7 +37,7 @@ import numpy as np
 import scipy.integrate
 from scipy.optimize import brentq
 
-from .projection import _bounds, _stopped
+from ..laws.projection import _bounds, _stopped
 
 __all__ = ["ProjectedSolution", "Switch", "solve_projected", "switching_bounds"]
 
@@ -95,7 +95,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
 
     ``fun`` returns the *nominal* derivative (the unprojected update u in the
     estimate's components); ``bounds = (lower, upper or None)`` as for
-    :func:`armlib.projection.project`, of length p. ``y0``'s estimate must lie in
+    :func:`armlib.laws.projection.project`, of length p. ``y0``'s estimate must lie in
     the box. Components start held where the law stops them at ``t_span[0]``.
     Output on ``t_eval`` (increasing, within ``t_span``); ``status`` is 0 on
     success and -1 when the solver failed or more than ``max_switches`` switches
