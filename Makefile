@@ -1,16 +1,5 @@
-# make book : build the HTML book into _build/html (executes every notebook)
-# make pdf  : the HTML book, then the whole book as one PDF: _build/pdf/book.pdf, also _build/html/book.pdf
-# make print-pdf: only the PDF, from the last make book (refused if a source changed since)
-# make test : unit tests, nbval over every notebook (the book is built from nbval's run: each notebook runs once), the PDF, the browser and PDF tests
-# make nbval-keep NB="p1 p4" / make book-from-nbval: make test's two halves by hand (nbval keeping its run; the book from it)
-# make browser: headless Chromium over the built book and the live sliders, and the PDF tests (needs make pdf first)
-# make browser-lab LAB_CHAPTERS=p2,p4: only the live sliders in JupyterLab, for those chapters (all if empty)
-# make screenshots: a full-page screenshot of every built page into _build/screenshots/
-# make lint : ruff over notebooks/ (code lines within 76 characters, pyflakes)
-# make chapter CH=p2: one chapter with the shared pages, into _build/chapter-p2 (for authors; its config is .chapter-p2.yml while it builds)
-# make lab  : JupyterLab on notebooks/, for the gain sliders; saves no outputs (lab/jupyter_server_config.py);
-#             as root it adds --allow-root; more options with ARGS, e.g. make lab ARGS="--no-browser --port=8899"
-# make bench: tools/bench.py
+# The public targets are listed by `make help`; CONTRIBUTING.md describes the others.
+.DEFAULT_GOAL := help
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -26,12 +15,11 @@ unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: book pdf print-pdf test test-steps test-unit test-nbval-a test-nbval-b test-book test-pages test-print test-lab test-pdf-tests nbval-keep book-from-nbval unit lint nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
+.PHONY: help book pdf print-pdf test test-steps test-unit test-nbval-a test-nbval-b test-book test-pages test-print test-lab test-pdf-tests nbval-keep book-from-nbval unit lint nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
 
-# The pinned stack through uv: on 2 cores pip takes over 2 minutes to unpack and
-# byte-compile it, uv a few seconds (same versions: requirements.txt pins the
-# direct dependencies, and both resolve the rest from the same index). Where uv
-# cannot be had, pip does it, without byte-compiling everything up front.
+# The pinned stack through uv, which installs it much faster than pip (same versions:
+# requirements.txt pins the direct dependencies, and both resolve the rest from the
+# same index). Where uv cannot be had, pip does it, without byte-compiling up front.
 UV_VERSION := 0.13.15
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -40,6 +28,18 @@ $(STAMP): requirements.txt pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-compile -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
+
+help:
+	@echo "make book     build the HTML book into _build/html (executes every notebook)"
+	@echo "make test     everything CI runs: lint, unit tests, every notebook, the book, its PDF, browser tests"
+	@echo "make lab      the notebooks in JupyterLab, sliders live (saves no outputs; ARGS=... for JupyterLab)"
+	@echo "make pdf      the HTML book, then the whole book as one PDF: _build/pdf/book.pdf"
+	@echo "make chapter  one chapter with the shared pages, CH=p2, into _build/chapter-p2"
+	@echo "make browser  the browser and PDF tests over the last make pdf (headless chromium)"
+	@echo "make lint     ruff over notebooks/ (code lines within 76 characters, pyflakes)"
+	@echo "make bench    the simulator's speed and each chapter's slider latency (tools/bench.py)"
+	@echo "make clean    remove _build"
+	@echo "make help     this list"
 
 book: $(STAMP)
 	rm -rf _build/html _build/jupyter_execute _build/.doctrees
@@ -120,14 +120,14 @@ book-from-nbval: $(STAMP)
 	cd $(KEPT) && find notebooks -name '*.ipynb' -exec cp {} ../jupyter_execute/{} \;
 
 # make test: every step once, as one graph on 2 cores (make -j2 keeps both
-# busy): nbval in two jobs of two chapters (about equal time) -> the book from
+# busy): nbval in two jobs of two chapters (of similar length) -> the book from
 # their run -> the page tests and the PDF print -> the PDF tests; the unit
 # tests and the live-slider test in JupyterLab fill the gaps. -k: every step
 # whose inputs exist runs, whether or not others failed.
 # Without chromium there is no PDF, and the browser and PDF tests say SKIPPED.
 PRINT := $(if $(wildcard $(CHROMIUM)),print-pdf)
-# The live-slider test in JupyterLab runs every chapter again (about three
-# minutes of CPU for four): make test runs it on TEST_LAB_CHAPTERS, beside the
+# The live-slider test in JupyterLab runs each chapter's sliders again: make
+# test runs it on TEST_LAB_CHAPTERS, beside the
 # small notebook that checks the two renderings; make browser runs it on all.
 TEST_LAB_CHAPTERS := p1
 TEST_NBVAL_A := p2 p3
