@@ -43,25 +43,6 @@ def test_parameters_for_another_D_and_for_an_undamped_base():
     np.testing.assert_array_equal(model.parameters(D_FULL)[5:], [2.0, 0.5, 1.0])
 
 
-def test_bad_input_is_rejected():
-    with pytest.raises(ValueError, match="kind"):
-        DampedModel(TwoLinkArm(), "full")
-    # an unhashable kind is refused before the cache sees it, not a TypeError
-    for kind in (["symmetric"], np.array(["symmetric"]), None):
-        with pytest.raises(ValueError, match="kind must be one of"):
-            damping_regressor(2, kind)
-        with pytest.raises(ValueError, match="kind must be one of"):
-            DampedModel(TwoLinkArm(), kind)
-    with pytest.raises(ValueError, match="diagonal"):
-        DampedModel(TwoLinkArm(D=D_FULL), "diagonal").a
-    with pytest.raises(ValueError, match="D must be symmetric"):
-        DampedModel(TwoLinkArm()).parameters([[1.0, 0.2], [0.0, 1.0]])
-    with pytest.raises(ValueError, match="base must provide"):
-        DampedModel(object())
-    with pytest.raises(ValueError, match="dqr"):
-        DampedModel(TwoLinkArm()).Y([0, 0], [0, 0], [0], [0, 0])
-
-
 def test_exact_estimate_tracks_perfectly_on_the_damped_plant():
     """a^ = a (not adapting) and a start on the trajectory: q~ stays 0 with the D columns."""
     arm, ref = TwoLinkArm(D=D_FULL), Trajectory.problem2()

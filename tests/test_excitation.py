@@ -1,4 +1,4 @@
-"""excitation_gram against closed forms, and its bad input."""
+"""excitation_gram against closed forms."""
 
 import numpy as np
 import pytest
@@ -31,15 +31,3 @@ def test_damped_model_adds_its_columns():
     W = excitation_gram(model, Trajectory.problem2(), 0.0, 2.0)
     assert W.shape == (8, 8) and np.allclose(W, W.T)
     assert np.allclose(W[:5, :5], excitation_gram(TwoLinkArm(), Trajectory.problem2(), 0.0, 2.0))
-
-
-@pytest.mark.parametrize("kw, match", [
-    (dict(t0=2.0, t1=1.0), "t1 must be greater"), (dict(t1=np.nan), "t1 must be finite"),
-    (dict(n=1), "n must be an integer"), (dict(n=10.0), "n must be an integer"),
-    (dict(model="arm"), "model must provide"), (dict(trajectory=[0.0]), "trajectory must provide"),
-])
-def test_bad_arguments(kw, match):
-    args = dict(model=TwoLinkArm(), trajectory=Trajectory.problem2(), t0=0.0, t1=1.0)
-    args.update(kw)
-    with pytest.raises(ValueError, match=match):
-        excitation_gram(**args)

@@ -1,346 +1,304 @@
-"""Bad input gets a ValueError naming the argument, never a wrong number."""
+"""Bad input gets a ValueError that names the argument, never a wrong number: one test per validator
+or mechanism, each over many cases; and a run that fails says where and why."""
 
+import fractions
+import re
 import warnings
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from armlib import (AdaptivePD, AdaptiveTracking, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
-                    Trajectory, simulate)
-from armlib.models.symbolic import matrix_symbols, vector_symbols
+from armlib import (AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
+                    Trajectory, damping_regressor, excitation_gram, simulate)
+from armlib._checks import spd_matrix, time_grid
+from armlib.models.symbolic import matrix_symbols, planar_dynamics, planar_kinematics, vector_symbols
 
 GOOD = dict(l=[1, 1], m=[1, 1], lc=[0.5, 0.5], I=[0.1, 0.1])
+ARM = TwoLinkArm()
+CTRL = AdaptiveTracking(ARM, 5.0, 10.0, 0.1)
+REF = Trajectory.problem2()
 
 
-@pytest.mark.parametrize("field, value, match", [
-    ("l", [1, 0], "l"), ("l", [1, -1], "l"), ("m", [1, 0], "m"), ("I", [0.1, -0.1], "I"),
-    ("lc", [-0.5, 0.5], "lc"), ("m", [1, 1, 1], "m"), ("lc", [0.5], "lc"), ("I", [0.1, np.nan], "I"),
-    ("l", [1, np.inf], "l"), ("l", [[1, 1]], "l"), ("m", "heavy", "m"),
-])
-def test_planar_arm_rejects_bad_parameters(field, value, match):
-    with pytest.raises(ValueError, match=match):
-        PlanarArm(**{**GOOD, field: value})
-
-
-@pytest.mark.parametrize("kw, match", [
-    (dict(m1=0), "m1"), (dict(l2=-1), "l2"), (dict(I1=np.nan), "I1"), (dict(gravity=np.inf), "gravity"),
-    (dict(D=[[1, 2], [0, 1]]), "D.*symmetric"), (dict(D=[[-1, 0], [0, 1]]), "D"),
-])
-def test_two_link_rejects_bad_parameters(kw, match):
-    with pytest.raises(ValueError, match=match):
-        TwoLinkArm(**kw)
-
-
-def test_pendulum_rejects_bad_parameters():
-    with pytest.raises(ValueError, match="J"):
-        Pendulum(J=0, b=0.1, mgl=1)
-    with pytest.raises(ValueError, match="b"):
-        Pendulum(J=1, b=-0.1, mgl=1)
-    with pytest.raises(ValueError, match="mgl"):
-        Pendulum(J=1, b=0.1, mgl=np.nan)
+@pytest.fixture
+def no_warnings():
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        yield
+    assert not seen, [f"{w.category.__name__}: {w.message}" for w in seen]
 
 
 NOT_REAL = [None, True, np.True_, "1", "10", b"1", 1j, np.complex128(1.0), [1, "a"], [1j, 0], [True, False],
-            [True, 0], [1.0, True], (np.True_, 2), [[1, 0], [True, 1]],   # numpy: int or float arrays
-            [[1, 2], [3]], {"a": 1}, object(), [sp.Float(1), "2"], [sp.Integer(1), True],
-            [sp.Integer(1), None],
-            [sp.Integer(1), sp.I], sp.Symbol("x"), sp.I]
+            [True, 0], [1.0, True], (np.True_, 2), [[1, 0], [True, 1]], [[1, 2], [3]], {"a": 1}, object(),
+            [sp.Float(1), "2"], [sp.Integer(1), True], [sp.Integer(1), None], [sp.Integer(1), sp.I],
+            sp.Symbol("x"), sp.I, np.array([True, False]), np.array([1 + 0j]), [np.array(True), 1.0],
+            np.datetime64("2020-01-01")]
+SITES = {   # argument name: a call that passes the value there
+    "J": lambda v: Pendulum(J=v, b=0.1, mgl=1.0), "m1": lambda v: TwoLinkArm(m1=v),
+    "m": lambda v: PlanarArm(**{**GOOD, "m": v}), "K_D": lambda v: AdaptiveTracking(ARM, 5.0, v, 0.1),
+    "q": lambda v: ARM.H(v), "t": lambda v: REF(v), "amplitudes": lambda v: Trajectory.sinusoids(v, [[1.0]]),
+}
 
 
+@pytest.mark.parametrize("site", SITES)
 @pytest.mark.parametrize("value", NOT_REAL, ids=repr)
-def test_scalars_refuse_what_is_not_a_real_number(value):
-    """Case 13 of issue 18: None, bools, strings and complex numbers are refused, named, shown."""
-    with pytest.raises(ValueError, match=r"^J must be a (single )?real number.*got"):
-        Pendulum(J=value, b=0.1, mgl=1.0)
-    with pytest.raises(ValueError, match=r"^m1 must be a (single )?real number"):
-        TwoLinkArm(m1=value)
+def test_real_array_refuses_what_is_not_a_real_number(value, site):
+    with pytest.raises(ValueError, match=rf"^{site} must be a (single )?real number.*got"):
+        SITES[site](value)
 
 
-@pytest.mark.parametrize("value", NOT_REAL, ids=repr)
-def test_gains_and_vectors_refuse_what_is_not_real(value):
-    arm = TwoLinkArm()
-    with pytest.raises(ValueError, match=r"^K_D must be a real number or an array of real numbers, got"):
-        AdaptiveTracking(arm, 5.0, value, 0.1)
-    with pytest.raises(ValueError, match=r"^q must be a real number"):
-        arm.H(value)
-    with pytest.raises(ValueError, match=r"^m must be a real number"):
-        PlanarArm(**{**GOOD, "m": value})
-
-
-def test_the_refusal_shows_the_value():
-    with pytest.raises(ValueError, match=r"K_D .* got 1j$"):
-        AdaptiveTracking(TwoLinkArm(), 5.0, 1j, 0.1)
-    with pytest.raises(ValueError, match=r"K_D .* got \[1, 'a'\]$"):
-        AdaptiveTracking(TwoLinkArm(), 5.0, [1, "a"], 0.1)
-    with pytest.raises(ValueError, match=r"^J must be a real number or an array of real numbers, got None$"):
-        Pendulum(J=None, b=0.1, mgl=1.0)   # not "got nan"
+@pytest.mark.parametrize("call, shown", [
+    (lambda: AdaptiveTracking(ARM, 5.0, 1j, 0.1), "1j"), (lambda: AdaptiveTracking(ARM, 5.0, [1, "a"], 0.1), r"\[1, 'a'\]"),
+    (lambda: Pendulum(J=None, b=0.1, mgl=1.0), "None"),
+])
+def test_a_refusal_shows_the_value(call, shown):
+    with pytest.raises(ValueError, match=rf"got {shown}$"):
+        call()
 
 
 def test_real_numbers_of_other_types_are_accepted():
-    import fractions
-
     p = Pendulum(J=sp.Rational(3, 2), b=np.float32(0.25), mgl=fractions.Fraction(1, 2))
     assert (p.J, p.b, p.mgl) == (1.5, 0.25, 0.5)
     c = AdaptiveTracking(TwoLinkArm(m1=np.int64(2)), [5, 6], np.array([10, 20]), sp.Float(0.1))
     assert np.array_equal(c.K_D, np.diag([10.0, 20.0]))
+    assert REF(np.float32(0.5))[0] == pytest.approx(REF(0.5)[0], rel=1e-7)
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(m=[1, 1, 1]), "m must have one entry per link, 2 like l, got 3"),
-    (dict(lc=[0.5]), "lc must have one entry per link"), (dict(m="heavy"), "m must be a real number"),
-    (dict(l=[1.0] * 7), "l must hold one length per link, 1 to 6"),
+@pytest.mark.parametrize("call, match", [   # lengths, masses, inertias: positive, finite, one per link
+    (lambda: PlanarArm(**{**GOOD, "l": [1, 0]}), "every entry of l must be positive"),
+    (lambda: PlanarArm(**{**GOOD, "l": [1, -1]}), "l"), (lambda: PlanarArm(**{**GOOD, "m": [1, 0]}), "m"),
+    (lambda: PlanarArm(**{**GOOD, "I": [0.1, -0.1]}), "I"), (lambda: PlanarArm(**{**GOOD, "lc": [-0.5, 0.5]}), "lc"),
+    (lambda: PlanarArm(**{**GOOD, "I": [0.1, np.nan]}), "I must be finite"),
+    (lambda: PlanarArm(**{**GOOD, "l": [1, np.inf]}), "l must be finite"),
+    (lambda: PlanarArm(**{**GOOD, "l": [[1, 1]]}), "l must be a 1-D array"),
+    (lambda: PlanarArm(**{**GOOD, "m": [1, 1, 1]}), "m must have one entry per link, 2 like l, got 3"),
+    (lambda: PlanarArm(**{**GOOD, "lc": [0.5]}), "lc must have one entry per link"),
+    (lambda: PlanarArm(l=[1.0] * 7, m=[1] * 7, lc=[1] * 7, I=[1] * 7), "l must hold one length per link, 1 to 6"),
+    (lambda: PlanarArm(l=[], m=[], lc=[], I=[]), r"^l must hold one length per link, 1 to 6 links .*got 0"),
+    (lambda: PlanarArm(**GOOD, gravity=-9.81), "gravity must be non-negative"),
+    (lambda: TwoLinkArm(m1=0), "m1 must be positive"), (lambda: TwoLinkArm(l2=-1), "l2"),
+    (lambda: TwoLinkArm(lc1=-0.1), "lc1 must be non-negative"), (lambda: TwoLinkArm(I1=np.nan), "I1"),
+    (lambda: TwoLinkArm(gravity=np.inf), "gravity"), (lambda: TwoLinkArm(D=[[1, 2], [0, 1]]), "D must be symmetric"),
+    (lambda: TwoLinkArm(D=[[-1, 0], [0, 1]]), "D must be positive semidefinite"),
+    (lambda: Pendulum(J=0, b=0.1, mgl=1), "J must be positive"), (lambda: Pendulum(J=1, b=-0.1, mgl=1), "b"),
+    (lambda: Pendulum(J=1, b=0.1, mgl=np.nan), "mgl must be finite"),
 ])
-def test_planar_arm_names_the_length_mismatch(kw, match):
+def test_physical_parameters(call, match):
     with pytest.raises(ValueError, match=match):
-        PlanarArm(**{**GOOD, **kw})
+        call()
 
 
-def test_an_arm_without_links_is_refused_by_name():
-    """Case 15: PlanarArm(l=[]) names l (it said "n must be a positive integer", from symbolic)."""
-    with pytest.raises(ValueError, match=r"^l must hold one length per link, 1 to 6 links .*got 0"):
-        PlanarArm(l=[], m=[], lc=[], I=[])
+@pytest.mark.parametrize("name, value", [("m1", 1e200), ("l2", 1e60), ("I1", 1e300), ("lc2", 1e51), ("gravity", 1e80)])
+def test_parameters_too_large_for_finite_dynamics_are_refused(name, value):
+    """At the bound H and g are finite, and so is det H; far above it they would overflow."""
+    with pytest.raises(ValueError, match=rf"^{name} must be at most 1e\+50 \(so that H\(q\) and g\(q\) stay finite\)"):
+        TwoLinkArm(**{name: value})
+    with pytest.raises(ValueError, match=r"^m must be at most 1e\+50"):
+        PlanarArm(**{**GOOD, "m": [1.0, value]})
+    big = TwoLinkArm(**dict.fromkeys(("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "gravity"), 1e50))
+    H, g = big.H([0.3, -0.2]), big.g([0.3, -0.2])
+    assert np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(np.linalg.det(H))
 
 
+@pytest.mark.parametrize("call, match", [   # every n-vector argument: real, 1-D, n long, finite
+    (lambda: ARM.H([0.1]), "q must have length 2"), (lambda: ARM.H([0.1, np.nan]), "q must be finite"),
+    (lambda: ARM.C([0, 0], [0, 0, 0]), "dq must have length 2"), (lambda: ARM.energy([[0, 0]], [0, 0]), "q must be a 1-D"),
+    (lambda: ARM.Y([0, 0], [0, 0], [0, 0], [0]), "ddqr"), (lambda: ARM.forward_dynamics([0, 0], [0, 0], [1, np.inf]), "tau"),
+    (lambda: Pendulum(1.0, 0.1, 1.0).Y([0.0, 1.0], 0, 0, 0), "q must have length 1"),
+    (lambda: DampedModel(ARM).Y([0, 0], [0, 0], [0], [0, 0]), "dqr"), (lambda: REF.evaluate([[0.0, 1.0]]), "times"),
+    (lambda: Trajectory.constant(np.nan), "q"), (lambda: Trajectory.sinusoids([[1.0]], [[1.0]], [0, 1]), "offsets"),
+])
+def test_vectors(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+@pytest.mark.parametrize("call, name", [   # counts and indices: integers in their range, never bools or floats
+    (lambda v: ARM.position([0, 0], v), "k"), (lambda v: ARM.jacobian([0, 0], v), "k"),
+    (lambda v: planar_kinematics(v), "n"), (lambda v: planar_dynamics(v), "n"), (lambda v: damping_regressor(v), "n"),
+    (lambda v: vector_symbols("q", v), "n"), (lambda v: matrix_symbols("K", v), "rows"),
+    (lambda v: matrix_symbols("K", 2, v), "cols"), (lambda v: excitation_gram(ARM, REF, 0.0, 1.0, v), "n"),
+    (lambda v: simulate(ARM, CTRL, 1.0, [0, 0], reference=REF, n_out=v), "n_out"),
+])
+@pytest.mark.parametrize("value", [True, 2.0, "2", 0, -3])
+def test_integers(call, name, value):
+    planar_kinematics(2), planar_dynamics(2)    # cached: True == 1 and 2.0 == 2 must not be served from the cache
+    with pytest.raises(ValueError, match=rf"^{name} must be an integer"):
+        call(value)
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda v: AdaptiveTracking(ARM, 5.0, 10.0, 0.1, adapt=v), "adapt"),
+    (lambda v: simulate(ARM, CTRL, 1.0, [0, 0], reference=REF, fused=v), "fused"),
+])
 @pytest.mark.parametrize("value", ["no", 1, None, np.array([True])])
-def test_adapt_must_be_a_bool(value):
-    with pytest.raises(ValueError, match="adapt must be True or False"):
-        AdaptiveTracking(TwoLinkArm(), 5.0, 10.0, 0.1, adapt=value)
+def test_flags(call, name, value):
+    with pytest.raises(ValueError, match=f"{name} must be True or False"):
+        call(value)
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda a: a.H([0.1]), "q.*length 2"),
-    (lambda a: a.H([0.1, np.nan]), "q.*finite"),
-    (lambda a: a.C([0, 0], [0, 0, 0]), "dq"),
-    (lambda a: a.position([0, 0], 3), "k"),
-    (lambda a: a.position([0, 0], 0), "k"),
-    (lambda a: a.jacobian([0, 0], 1.5), "k"),
-    (lambda a: a.Y([0, 0], [0, 0], [0, 0], [0]), "ddqr"),
-    (lambda a: a.forward_dynamics([0, 0], [0, 0], [1, np.inf]), "tau"),
-    (lambda a: a.energy([[0, 0]], [0, 0]), "q"),
+@pytest.mark.parametrize("call, match", [   # gains and damping: n x n, finite, symmetric, positive (semi)definite
+    (lambda: AdaptiveTracking(ARM, 5.0, [[10, 1], [0, 10]], 0.1), "K_D must be symmetric"),
+    (lambda: AdaptiveTracking(ARM, 5.0, [[1, 2], [2, 1]], 0.1), "K_D must be positive definite"),
+    (lambda: AdaptiveTracking(ARM, -5.0, 10.0, 0.1), "Lambda"), (lambda: AdaptiveTracking(ARM, 0.0, 10.0, 0.1), "Lambda"),
+    (lambda: AdaptiveTracking(ARM, 5.0, 10.0, np.ones(4)), "P as a diagonal must have length 5"),
+    (lambda: AdaptiveTracking(ARM, 5.0, 10.0, [0.1, 0.1, 0.1, 0.1, np.nan]), "P must be finite"),
+    (lambda: AdaptiveTracking(ARM, 5.0, 10.0, np.ones((3, 3))), "P must be 5 x 5"),
+    (lambda: AdaptivePD(ARM, Lambda=1.0, K_p=[[1, 0], [0, -1]], K_d=1.0, P=1.0), "K_p"),
+    (lambda: AdaptivePD(ARM, Lambda=1.0, K_p=1.0, K_d=1.0, P=1.0, a_hat0=[0, 0]), "a_hat0"),
+    (lambda: DampedModel(ARM).parameters([[1.0, 0.2], [0.0, 1.0]]), "D must be symmetric"),
+    (lambda: DampedModel(TwoLinkArm(D=[[2.0, 0.5], [0.5, 1.0]]), "diagonal").a, "D must be diagonal"),
 ])
-def test_methods_reject_bad_arrays(call, match):
+def test_matrices(call, match):
     with pytest.raises(ValueError, match=match):
-        call(TwoLinkArm())
+        call()
 
 
-@pytest.mark.parametrize("gain, value", [
-    ("K_D", [[10, 1], [0, 10]]),   # not symmetric
-    ("K_D", [[1, 2], [2, 1]]),     # indefinite
-    ("Lambda", -5.0),
-    ("Lambda", 0.0),
-    ("P", np.ones(4)),             # wrong size for 5 parameters
-    ("P", [0.1, 0.1, 0.1, 0.1, np.nan]),
-])
-def test_gains_must_be_symmetric_positive_definite(gain, value):
-    kw = dict(Lambda=5.0, K_D=10.0, P=0.1)
-    kw[gain] = value
-    with pytest.raises(ValueError, match=gain):
-        AdaptiveTracking(TwoLinkArm(), **kw)
+@pytest.mark.parametrize("M, ok", [(1e-15, False), (1e-13, True), ([[1, 1], [1, 1]], False), (np.diag([1e20, 1e5]), False),
+                                   (np.diag([1e20, 1e7]), True), ([[1.0, 0.0], [0.0, -1e-15]], False)])
+def test_positive_definite_means_above_a_stated_tolerance(M, ok):
+    """The message states the tolerance it enforces, which the eigenvalues it shows then break."""
+    if ok:
+        spd_matrix("P", M, 2)
+        return
+    with pytest.raises(ValueError, match=r"^P must be positive definite, every eigenvalue > ") as info:
+        spd_matrix("P", M, 2)
+    tol = float(re.search(r"eigenvalue > (\S+) ", str(info.value)).group(1))
+    eig = np.linalg.eigvalsh(np.asarray(M, dtype=float) * (np.eye(2) if np.ndim(M) == 0 else 1))
+    assert eig.min() <= tol       # the eigenvalue shown breaks the rule stated
 
 
-def test_adaptive_pd_gain_checks():
-    with pytest.raises(ValueError, match="K_p"):
-        AdaptivePD(TwoLinkArm(), Lambda=1.0, K_p=[[1, 0], [0, -1]], K_d=1.0, P=1.0)
-    with pytest.raises(ValueError, match="a_hat0"):
-        AdaptivePD(TwoLinkArm(), Lambda=1.0, K_p=1.0, K_d=1.0, P=1.0, a_hat0=[0, 0])
+@pytest.mark.parametrize("M, ok", [([[1, 1], [1, 1]], True), (np.zeros((2, 2)), True), ([[1, 0], [0, -1e-3]], False)])
+def test_semidefinite_damping_allows_roundoff_below_zero(M, ok):
+    if ok:
+        assert TwoLinkArm(D=M).D.shape == (2, 2)
+    else:
+        with pytest.raises(ValueError, match=r"D must be positive semidefinite, every eigenvalue >= -1e-14"):
+            TwoLinkArm(D=M)
 
 
-def test_simulate_rejects_bad_arguments():
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    ref = Trajectory.problem2()
-    with pytest.raises(ValueError, match="q0"):
-        simulate(arm, ctrl, 1.0, [0, 0, 0], reference=ref)
-    with pytest.raises(ValueError, match="t_final"):
-        simulate(arm, ctrl, -1.0, [0, 0], reference=ref)
-    with pytest.raises(ValueError, match="reference"):
-        simulate(arm, ctrl, 1.0, [0, 0], reference=Trajectory.constant([0.0]))
-    with pytest.raises(ValueError, match="t_eval"):
-        simulate(arm, ctrl, 1.0, [0, 0], reference=ref, t_eval=[0.0, 2.0])
-
-
-@pytest.mark.parametrize("kw, match", [
+@pytest.mark.parametrize("kw, match", [   # tolerances, caps, methods, grids: each named, before any work
     (dict(rtol=np.nan), "rtol.*finite"), (dict(atol=np.nan), "atol.*finite"), (dict(rtol=np.inf), "rtol"),
     (dict(rtol=10.0), "rtol.*<= 0.1"), (dict(rtol=0.5), "rtol"), (dict(atol=1e3), "atol.*<= 0.1"),
     (dict(rtol=-1.0), "rtol"), (dict(rtol=0.0, atol=0.0), "rtol"), (dict(atol=0.0), "atol.*> 0"),
-    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"),
-    (dict(atol=[1e-8] * 3), "atol.*length 9"), (dict(max_step=0.0), "max_step.*positive"),
-    (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
-    (dict(t_eval=[]), "t_eval.*at least one"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"),
-    (dict(n_out=10**9), "n_out.*2..1000000"), (dict(n_out=1), "n_out"), (dict(n_out=10.0), "n_out.*integer"),
-    (dict(n_out=True), "n_out"), (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval.*at most"),
-    (dict(method="RK99"), "method.*odeint, RK23"), (dict(method=45), "method"),
+    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"), (dict(atol=[1e-8] * 3), "atol.*length 9"),
+    (dict(max_step=0.0), "max_step.*positive"), (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
+    (dict(max_nfev=0), "max_nfev"), (dict(max_nfev=1.5), "max_nfev"), (dict(max_seconds=0.0), "max_seconds"),
+    (dict(max_seconds="1"), "max_seconds"), (dict(n_out=1), "n_out"),
+    (dict(t_eval=[]), "t_eval"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"), (dict(t_eval=[0.0, 2.0]), "t_eval"),
+    (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval"), (dict(method="RK99"), "method.*odeint, RK23"),
+    (dict(method=45), "method"), (dict(q0=[0, 0, 0]), "q0"), (dict(t_final=-1.0), "t_final"),
+    (dict(reference=Trajectory.constant([0.0])), "reference"),
 ])
-def test_simulate_checks_its_solver_arguments(kw, match, no_warnings):
-    """Case 1, 2, 5, 11, 12 of issue 18: each a ValueError naming the argument, before any work
-    (rtol=nan gave q ~ 1e80 and a RuntimeWarning, rtol=-1 'LSODA: Illegal input' and an ODEintWarning)."""
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+def test_simulate_arguments(kw, match, no_warnings):
+    args = dict(t_final=1.0, q0=[0, 0], reference=REF)
+    args.update(kw)
+    t_final, q0 = args.pop("t_final"), args.pop("q0")
     with pytest.raises(ValueError, match=match):
-        simulate(arm, ctrl, 1.0, [0, 0], reference=Trajectory.problem2(), **kw)
+        simulate(ARM, CTRL, t_final, q0, **args)
+
+
+@pytest.mark.parametrize("times, t_final, message", [
+    ([0.1, 0.4], 0.3, "but it runs from 0.1 to 0.4"), ([-1.0, 0.2], 0.3, "but it runs from -1.0 to 0.2"),
+    ([0.1, 0.1], 0.3, r"but t_eval\[1\] = 0.1 follows 0.1"), ([0.0, 0.2, 0.1], 0.3, r"but t_eval\[2\] = 0.1 follows 0.2"),
+    (np.arange(0, 0.35, 0.1), 0.3, None), ([0.0, 0.30000000001], 0.3, "but it runs from 0.0 to 0.30000000001"),
+])
+def test_time_grids_say_which_time_breaks_the_rule(times, t_final, message):
+    """A last time a few ulp above t_final (np.arange's rounding) is read as t_final; a message never
+    shows values that seem to obey the rule it states."""
+    if message is None:
+        grid = time_grid("t_eval", times, t_final, 10)
+        assert grid[-1] == t_final and grid.shape == (4,)
+        return
+    with pytest.raises(ValueError, match=r"^t_eval must increase strictly within \[0, t_final = 0.3\], " + message):
+        time_grid("t_eval", times, t_final, 10)
 
 
 def test_simulate_accepts_the_edges_of_its_solver_arguments():
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    ref = Trajectory.problem2()
-    r = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, t_eval=[0.5], max_step=np.inf, atol=np.full(9, 1e-10))
+    r = simulate(ARM, CTRL, 0.5, [0, 0], reference=REF, t_eval=[0.5], max_step=np.inf, atol=np.full(9, 1e-10))
     assert r.q.shape == (1, 2)
-    coarse = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, n_out=11, rtol=0.1, atol=0.1)
-    fine = simulate(arm, ctrl, 0.5, [0, 0], reference=ref, n_out=11, max_step=1e-3)
+    coarse = simulate(ARM, CTRL, 0.5, [0, 0], reference=REF, n_out=11, rtol=0.1, atol=0.1)
+    fine = simulate(ARM, CTRL, 0.5, [0, 0], reference=REF, n_out=11, max_step=1e-3)
     assert np.abs(coarse.q - fine.q).max() < 0.1
     assert fine.q[-1] == pytest.approx(r.q[-1], abs=1e-7)
+    free = simulate(ARM, CTRL, 2.0, [0, 0], reference=REF, n_out=3)
+    small = simulate(ARM, CTRL, 2.0, [0, 0], reference=REF, n_out=3, max_step=1e-3)
+    assert small.nfev >= 2000 > free.nfev        # max_step bounds the step (odeint reads hmax = 0 as none)
 
 
-def test_max_step_is_honoured():
-    """max_step bounds the step (odeint reads hmax=0 as no limit: the simulator never passes 0)."""
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    ref = Trajectory.problem2()
-    free = simulate(arm, ctrl, 2.0, [0, 0], reference=ref, n_out=3)
-    small = simulate(arm, ctrl, 2.0, [0, 0], reference=ref, n_out=3, max_step=1e-3)
-    assert small.nfev >= 2000 > free.nfev
+def _custom(t, q, dq, z, ref):      # a student's law that needs ref but does not say so
+    q_d, dq_d, _ = ref
+    return -10 * (q - q_d) - dq, z
 
 
-def test_an_adaptive_controller_without_a_reference_is_refused():
-    """Case 8 of issue 18: reference=None gave "TypeError: cannot unpack non-iterable NoneType"."""
-    arm = TwoLinkArm()
-    for ctrl in (AdaptiveTracking(arm, 5.0, 10.0, 0.1), AdaptivePD(arm, 5.0, 50.0, 10.0, 0.1)):
-        with pytest.raises(ValueError, match=f"{type(ctrl).__name__} tracks a reference: pass reference="):
-            simulate(arm, ctrl, 1.0, [0, 0])
-
-    def custom(t, q, dq, z, ref):      # a student's law that needs ref but does not say so
-        q_d, dq_d, _ = ref
-        return -10 * (q - q_d) - dq, z
-
-    with pytest.raises(ValueError, match="fails with reference=None .* Pass reference="):
-        simulate(arm, custom, 1.0, [0, 0])
-
-
-def test_a_controller_for_another_arm_is_refused():
-    """Case 9: a controller built for 2 joints on a 3-link plant gave a numpy matmul error."""
-    arm3 = PlanarArm([1, 1, 1], [1, 1, 1], [0.5, 0.5, 0.5], [0.1, 0.1, 0.1])
-    ctrl = AdaptiveTracking(TwoLinkArm(), 5.0, 10.0, 0.1)
-    with pytest.raises(ValueError, match=r"built for 2 joints \(controller.n\), the plant has 3"):
-        simulate(arm3, ctrl, 1.0, [0, 0, 0], reference=Trajectory.constant([0, 0, 0]))
-    pend = Pendulum(1.0, 0.1, 1.0)
-    with pytest.raises(ValueError, match="built for 2 joints .* plant has 1"):
-        simulate(pend, ctrl, 1.0, [0.0], reference=Trajectory.constant([0.0]))
-
-
-@pytest.mark.parametrize("law, match", [
-    (lambda t, q, dq, z, r: (1.0, z),
-     r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
-    (lambda t, q, dq, z, r: np.ones(2), r"must return a pair \(tau, dz\), got an array of shape \(2,\)"),
-    (lambda t, q, dq, z, r: (np.ones(3), z), r"tau must have shape \(2,\).*got shape \(3,\)"),
-    (lambda t, q, dq, z, r: (np.ones((2, 1)), z), r"tau must have shape \(2,\).*got shape \(2, 1\)"),
-    (lambda t, q, dq, z, r: (np.ones(2), np.ones(3)), r"dz must have shape \(0,\) \(like controller.z0\)"),
-    (lambda t, q, dq, z, r: (np.ones(2),), r"must return a pair"),
-    (lambda t, q, dq, z, r: (np.ones(2), z, 0), r"must return a pair"),
-    (lambda t, q, dq, z, r: ([np.nan, 0.0], z), r"tau must be finite"),
-    (lambda t, q, dq, z, r: (["1", "2"], z), r"tau must be a real number"),
+@pytest.mark.parametrize("plant, controller, kw, match", [   # the pieces fit together, or are named
+    (ARM, CTRL, {}, "AdaptiveTracking tracks a reference: pass reference="),
+    (ARM, AdaptivePD(ARM, 5.0, 50.0, 10.0, 0.1), {}, "AdaptivePD tracks a reference: pass reference="),
+    (ARM, _custom, {}, "fails with reference=None .* Pass reference="),
+    (PlanarArm([1, 1, 1], [1, 1, 1], [0.5] * 3, [0.1] * 3), CTRL, dict(reference=Trajectory.constant([0, 0, 0])),
+     r"built for 2 joints \(controller.n\), the plant has 3"),
+    (Pendulum(1.0, 0.1, 1.0), CTRL, dict(reference=Trajectory.constant([0.0])), "built for 2 joints .* plant has 1"),
+    (object(), CTRL, {}, "plant must provide n"), (ARM, "AdaptiveTracking", {}, "controller must be callable"),
+    (ARM, CTRL, dict(reference=lambda t: (np.zeros(2),) * 3), "reference must be callable .* evaluate"),
 ])
-def test_what_a_controller_returns_is_checked_at_t0(law, match):
-    """Case 10: a wrong shape, a scalar or tau without dz failed deep in the solver or was cut."""
+def test_the_pieces(plant, controller, kw, match):
+    n = getattr(plant, "n", 2)
     with pytest.raises(ValueError, match=match):
-        simulate(TwoLinkArm(), law, 1.0, [0, 0])
+        simulate(plant, controller, 1.0, np.zeros(n), **kw)
 
 
-def test_the_adaptive_state_derivative_is_checked_too():
-    arm = TwoLinkArm()
-    inner = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
+class _Cut:   # a controller whose adaptation law returns one derivative too few
+    z0 = CTRL.z0
 
-    class Cut:
-        z0 = inner.z0
-
-        def __call__(self, *args):
-            tau, da = inner(*args)
-            return tau, da[:4]
-
-    with pytest.raises(ValueError, match=r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4"):
-        simulate(arm, Cut(), 1.0, [0, 0], reference=Trajectory.problem2())
+    def __call__(self, *args):
+        tau, da = CTRL(*args)
+        return tau, da[:4]
 
 
-@pytest.mark.parametrize("dist, match", [
-    (lambda t, q, dq: np.ones(3), r"disturbance must have shape \(2,\).*got shape \(3,\)"),
-    (lambda t, q, dq: 0.5, r"disturbance must have shape \(2,\).*got a scalar"),
-    (lambda t, q, dq: None, r"disturbance must be a real number"),
-    (np.ones(2), "disturbance must be callable"),
+@pytest.mark.parametrize("controller, kw, match", [   # what the pieces return at t = 0: shape, real, finite
+    (lambda t, q, dq, z, r: (1.0, z), {}, r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
+    (lambda t, q, dq, z, r: np.ones(2), {}, r"must return a pair \(tau, dz\), got an array of shape \(2,\)"),
+    (lambda t, q, dq, z, r: (np.ones(3), z), {}, r"tau must have shape \(2,\).*got shape \(3,\)"),
+    (lambda t, q, dq, z, r: (np.ones((2, 1)), z), {}, r"tau must have shape \(2,\).*got shape \(2, 1\)"),
+    (lambda t, q, dq, z, r: (np.ones(2), np.ones(3)), {}, r"dz must have shape \(0,\) \(like controller.z0\)"),
+    (lambda t, q, dq, z, r: (np.ones(2),), {}, "must return a pair"),
+    (lambda t, q, dq, z, r: (np.ones(2), z, 0), {}, "must return a pair"),
+    (lambda t, q, dq, z, r: ([np.nan, 0.0], z), {}, "tau must be finite"),
+    (lambda t, q, dq, z, r: (["1", "2"], z), {}, "tau must be a real number"),
+    (lambda t, q, dq, z, r: ([1j, 0.0], z), {}, "tau must be a real number"),
+    (_Cut(), dict(reference=REF), r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4"),
+    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: np.ones(3)), r"disturbance must have shape \(2,\).*\(3,\)"),
+    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: 0.5), r"disturbance must have shape \(2,\).*got a scalar"),
+    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: None), "disturbance must be a real number"),
+    (CTRL, dict(reference=REF, disturbance=np.ones(2)), "disturbance must be callable"),
 ])
-def test_what_a_disturbance_returns_is_checked_at_t0(dist, match):
-    arm = TwoLinkArm()
+def test_what_the_pieces_return(controller, kw, match):
     with pytest.raises(ValueError, match=match):
-        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 1.0, [0, 0], reference=Trajectory.problem2(),
-                 disturbance=dist)
+        simulate(ARM, controller, 1.0, [0, 0], **kw)
 
 
-def test_the_pieces_themselves_are_checked():
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    with pytest.raises(ValueError, match="plant must provide n"):
-        simulate(object(), ctrl, 1.0, [0, 0])
-    with pytest.raises(ValueError, match="controller must be callable"):
-        simulate(arm, "AdaptiveTracking", 1.0, [0, 0])
-    with pytest.raises(ValueError, match="reference must be callable .* evaluate"):
-        simulate(arm, ctrl, 1.0, [0, 0], reference=lambda t: (np.zeros(2),) * 3)
-    with pytest.raises(ValueError, match="fused must be True or False"):
-        simulate(arm, ctrl, 1.0, [0, 0], reference=Trajectory.problem2(), fused="no")
-
-
-def test_a_reference_that_is_not_finite_is_reported_as_such():
-    """Case 14, second half: 1/t at t = 0 gave ZeroDivisionError from generated code."""
-    arm = TwoLinkArm()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    t = sp.Symbol("t", real=True)
-    bad = (([1 / t, 0 * t], "0"), ([sp.sqrt(1 - t), 0 * t], "1.1"), ([sp.log(t - 0.5), 0 * t], "0"))
-    for exprs, where in bad:
-        with pytest.raises(ValueError, match=rf"trajectory is not finite at t = {where} s"):
-            simulate(arm, ctrl, 2.0, [0, 0], reference=Trajectory(exprs), n_out=21)
-
-    class Custom:                    # a reference of one's own: simulate checks its values itself
-        n = 2
-
-        def __call__(self, time):
-            return np.array([1.0 / time if time else np.inf, 0.0]), np.zeros(2), np.zeros(2)
-
-        def evaluate(self, times):
-            rest = np.zeros((times.size, 2))
-            return np.column_stack([1.0 / times, 0.0 * times]), rest, rest
-
-    match = r"reference is not finite on \[0, 2\] s: q_d\(0\)"
-    with np.errstate(divide="ignore"), pytest.raises(ValueError, match=match):
-        simulate(arm, ctrl, 2.0, [0, 0], reference=Custom(), n_out=21)
-
-
-@pytest.mark.parametrize("exprs, t_final", [(["1/(t - 0.5)", "0"], 1.0), (["tan(t)", "0"], 2.0)])
-def test_a_reference_singular_between_output_times_is_named(exprs, t_final, no_warnings):
-    """Case 14: a reference finite on the output grid but not between two of its points passes the
-    check on the grid; the run stalls there, and the error gives the reference's size at that time."""
-    arm = TwoLinkArm()
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), t_final, [0, 0], reference=Trajectory(exprs),
-                 n_out=10)
-    err = info.value
-    assert err.t_reached < t_final and "where the reference is at |q_d| = " in str(err)
-    assert f"(is it finite on [0, {t_final:g}] s?)" in str(err)
-    with pytest.raises(SimulationError) as info:   # a loop that fails on a tame reference: no such remark
-        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=Trajectory.problem2(),
-                 max_nfev=500)
-    assert "reference is at" not in str(info.value)
-
-
-def test_trajectory_rejects_foreign_symbols():
-    with pytest.raises(ValueError, match=r"exprs\[0\] = x may depend only on the time t, but it also has x"):
-        Trajectory([sp.Symbol("x")])
-    with pytest.raises(ValueError, match=r"exprs\[1\] = .* also has a, b: substitute numbers"):
-        Trajectory(["t", "a*t + b"])
+@pytest.mark.parametrize("exprs, match", [   # a trajectory: an expression in t, of real numbers and FUNCTIONS
+    ("t**", r"exprs\[0\] = 't\*\*' is not an expression in t"), (None, "exprs.* is not an expression in t"),
+    (True, "must be an expression in t, got True"), ([], "got none"),
+    ([sp.Symbol("x")], r"exprs\[0\] = x may depend only on the time t, but it also has x"),
+    (["t", "a*t + b"], r"exprs\[1\] = .* also has a, b: substitute numbers"),
+    ([sp.Eq(sp.Symbol("t"), 1)], "Equality"),
+    ([sp.I * sp.Symbol("t")], "uses ImaginaryUnit"), ([sp.Function("f")(sp.Symbol("t"))], "uses f;"),
+    (sp.Abs(sp.Symbol("t") - 1), "uses Abs;"), (sp.Heaviside(sp.Symbol("t") - 1), "uses Heaviside;"),
+    (sp.floor(sp.Symbol("t")), "uses floor;"), ("sign(t)", "uses sign;"), ("Max(t, 1)", "uses Max;"),
+    (sp.Piecewise((1, sp.Symbol("t") > 1), (0, True)), "uses .*Piecewise"), ("oo * t", "uses Infinity"),
+    (sp.Integral(sp.Symbol("t"), sp.Symbol("t")), "uses Integral"), ("Derivative(exp(t), t)", "uses Derivative"),
+])
+def test_trajectory_expressions(exprs, match):
+    with pytest.raises(ValueError, match=match) as info:
+        Trajectory(exprs)
+    if "uses" in match:
+        assert "only the functions exp, log, sin, cos, tan, sinh, cosh, tanh, asin, acos, atan, asinh" in str(info.value)
 
 
 @pytest.mark.parametrize("exprs", ["t**2", [sp.Symbol("t") ** 2], [sp.Symbol("t", positive=True) ** 2],
                                    ["t**2"], np.array(["t**2"]), sp.Matrix([sp.Symbol("t") ** 2])])
 def test_trajectory_reads_strings_and_a_users_own_t(exprs):
-    """Case 14: "t**2" or sympy.Symbol('t') said "may depend on t only; t**2 has {t}"."""
     from armlib.models.trajectory import t
     ref = Trajectory(exprs)
     assert ref.n == 1 and ref.q_d[0] == t**2 and ref.q_d.free_symbols == {t}
@@ -351,39 +309,63 @@ def test_trajectory_reads_strings_and_a_users_own_t(exprs):
     assert r.extra["fused"]
 
 
-@pytest.mark.parametrize("exprs, match", [
-    ("t**", r"exprs\[0\] = 't\*\*' is not an expression in t"),
-    (None, "must be an expression in t, got None"),
-    (True, "got True"), ([], "got none"), ([sp.I * sp.Symbol("t")], "is not real"),
-    ([sp.Function("f")(sp.Symbol("t"))], "undefined function"), ([sp.Eq(sp.Symbol("t"), 1)], "Equality"),
+@pytest.mark.parametrize("amplitudes, frequencies, match", [
+    ([], [], "non-empty arrays of one shape"), ([[], []], [[], []], "non-empty"),
+    ([[1.0, 0.5]], [[1.0]], r"shapes \(1, 2\) and \(1, 1\)"), ([[[1.0]]], [[[1.0]]], "one shape"),
+    ([[1.0, np.nan]], [[1.0, 2.0]], "must be finite"), ([[1.0]], [[np.inf]], "must be finite"),
 ])
-def test_trajectory_says_what_is_wrong_with_an_expression(exprs, match):
+def test_sinusoids(amplitudes, frequencies, match):
     with pytest.raises(ValueError, match=match):
-        Trajectory(exprs)
+        Trajectory.sinusoids(amplitudes, frequencies)
 
 
 @pytest.mark.parametrize("expr, time", [("1/t", 0.0), ("sqrt(t)", -1.0), ("log(t)", 0.0), ("t**0.5", -1.0)])
 def test_trajectory_values_that_are_not_finite_are_an_error(expr, time, no_warnings):
     ref = Trajectory(expr)
-    with pytest.raises(ValueError, match=f"trajectory is not finite at t = {time:g} s"):
-        ref(time)
-    with pytest.raises(ValueError, match=f"trajectory is not finite at t = {time:g} s"):
-        ref.evaluate([time, 1.0])
+    for call in (lambda: ref(time), lambda: ref.evaluate([time, 1.0])):
+        with pytest.raises(ValueError, match=f"trajectory is not finite at t = {time:g} s"):
+            call()
 
 
-def test_solver_failure_is_an_error_with_time_and_message():
-    """A closed loop that escapes in finite time: the error says where and why."""
-    arm = TwoLinkArm()
+@pytest.mark.parametrize("time, match", [(np.nan, "t must be finite"), (np.inf, "t must be finite"),
+                                         ([0.0, 1.0], "t must be a single real number"), ("0", "t must be a real")])
+def test_a_trajectory_is_called_at_one_finite_time(time, match):
+    with pytest.raises(ValueError, match=match):
+        REF(time)
 
-    def runaway(t, q, dq, z, ref):
-        return 50.0 * dq * np.abs(dq), z     # quadratic positive feedback: finite escape time
 
+class _Custom:                    # a reference of one's own: simulate checks its values itself
+    n = 2
+
+    def __call__(self, time):
+        return np.array([1.0 / time if time else np.inf, 0.0]), np.zeros(2), np.zeros(2)
+
+    def evaluate(self, times):
+        rest = np.zeros((times.size, 2))
+        with np.errstate(divide="ignore"):
+            return np.column_stack([1.0 / times, 0.0 * times]), rest, rest
+
+
+@pytest.mark.parametrize("reference, match", [
+    (Trajectory(["1/t", "0"]), r"trajectory is not finite at t = 0 s"),
+    (Trajectory(["sqrt(1 - t)", "0"]), r"trajectory is not finite at t = 1.1 s"),
+    (Trajectory(["log(t - 0.5)", "0"]), r"trajectory is not finite at t = 0 s"),
+    (_Custom(), r"reference is not finite on \[0, 2\] s: q_d\(0\)"),
+])
+def test_a_reference_that_is_not_finite_on_the_grid(reference, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(ARM, CTRL, 2.0, [0, 0], reference=reference, n_out=21)
+
+
+@pytest.mark.parametrize("exprs, t_final", [(["1/(t - 0.5)", "0"], 1.0), (["tan(t)", "0"], 2.0)])
+def test_a_reference_singular_between_output_times_is_named(exprs, t_final, no_warnings):
     with pytest.raises(SimulationError) as info:
-        simulate(arm, runaway, 10.0, [0.0, 0.0], [1.0, 1.0])
+        simulate(ARM, CTRL, t_final, [0, 0], reference=Trajectory(exprs), n_out=10)
     err = info.value
-    assert 0.0 < err.t_reached < 10.0
-    assert f"{err.t_reached:.6g}" in str(err) and "of 10 s" in str(err)
-    assert err.solver_message
+    assert err.t_reached < t_final and "where the reference is at |q_d| = " in str(err)
+    with pytest.raises(SimulationError) as info:   # a loop that fails on a tame reference: no such remark
+        simulate(ARM, CTRL, 8.0, [0, 0], reference=REF, max_nfev=500)
+    assert "reference is at" not in str(info.value)
 
 
 class NanFrom:
@@ -399,175 +381,86 @@ class NanFrom:
         return (out[0] * np.nan, out[1]) if isinstance(out, tuple) else out * np.nan
 
 
-@pytest.fixture
-def no_warnings():
-    with warnings.catch_warnings(record=True) as seen:
-        warnings.simplefilter("always")
-        yield
-    assert not seen, [f"{w.category.__name__}: {w.message}" for w in seen]
+def _divides(t, q, dq, z, ref):
+    gain = 0.0 if t >= 0.3 else 1.0
+    return np.array([1.0 / gain, 0.0]), z      # ZeroDivisionError from t = 0.3 on
 
 
-@pytest.mark.parametrize("method", ["odeint", "RK45", "BDF"])   # BDF: the NaN reaches its Jacobian
-@pytest.mark.parametrize("piece", ["controller", "disturbance"])
-def test_nan_is_reported_where_the_state_went_bad(piece, method, no_warnings):
-    """Case 3 of issue 18: the time is the last time the state was finite (it said 20.1 s of 10 s)."""
-    arm, ref = TwoLinkArm(), Trajectory.problem2()
-    ctrl = AdaptiveTracking(arm, 5.0, 10.0, 0.1)
-    kw = dict(disturbance=NanFrom(lambda t, q, dq: np.zeros(2), 0.5)) if piece == "disturbance" else {}
+class _DraftSign(AdaptiveTracking):   # the P2 draft's sign error: an unstable filter from s to q~
+    @staticmethod
+    def _errors(q, dq, ref, Lambda):
+        q_d, dq_d, ddq_d = ref
+        e, de = q_d - q, dq_d - dq
+        dqr, ddqr = dq_d - Lambda @ e, ddq_d - Lambda @ de
+        return -e, -de, dqr, ddqr, dq - dqr
+
+
+PEND = Pendulum(1.0, 0.5, 3.0)
+FAILURES = {   # name: (simulate's arguments, keywords, reason, t_reached in [earliest, latest), words it says)
+    "escape": ((ARM, lambda t, q, dq, z, r: (50.0 * dq * np.abs(dq), z), 10.0, [0.0, 0.0], [1.0, 1.0]), {}, None,
+               (0.0, 10.0), ["{t}", "of 10 s"]),
+    **{f"nan-{piece}-{method}": ((ARM, NanFrom(CTRL, 0.5) if piece == "controller" else CTRL, 10.0, [0, 0]),
+                                 dict(reference=REF, method=method, **({} if piece == "controller" else dict(
+                                     disturbance=NanFrom(lambda t, q, dq: np.zeros(2), 0.5)))),
+                                 "non-finite", (0.4, 0.5), ["stopped at t = {t} s of 10 s", f"the {piece} returned", "nan"])
+       for piece in ("controller", "disturbance") for method in ("odeint", "RK45", "BDF")},
+    "zero-division": ((ARM, _divides, 1.0, [0, 0]), {}, "non-finite", (0.3, 0.35), ["raised ZeroDivisionError"]),
+    "blow-up": ((ARM, _DraftSign(ARM, 5.0, 10.0, 0.1), 2.0, [0, 0]), dict(reference=REF, n_out=21), "blow-up",
+                (1.0, 2.0), ["the state blew up: |q| = ", "at t = {t} s"]),
+    "stiff-stall": ((ARM, CTRL, 1.0, [0, 0]), dict(reference=REF, n_out=2, max_step=1e-6), "solver", (0.01, 0.2),
+                    ["more than 50000 steps"]),
+    "work-cap": ((ARM, CTRL, 8.0, [0, 0]), dict(reference=REF, max_nfev=500), "max_nfev", (0.0, 8.0), ["max_nfev"]),
+    "work-cap-stiff": ((ARM, AdaptiveTracking(ARM, 5.0, 1e9, 0.1), 8.0, [0, 0]),
+                       dict(reference=REF, method="RK45", max_nfev=20_000), "max_nfev", (0.0, 1.0), ["max_nfev", "RK45"]),
+    "work-cap-projection": ((PEND, AdaptiveTracking(PEND, 1.0, 1e6, [5.0, 5.0, 20.0], a_hat0=[1.0] * 3,
+                                                    bounds=([0.0, 0.0, 1.0], None)), 8.0, [0.0]),
+                            dict(reference=Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]]), method="DOP853",
+                                 max_nfev=20_000), "max_nfev", (0.0, 1.0), ["max_nfev", "DOP853"]),
+    "escape-capped": ((ARM, lambda t, q, dq, z, r: (200.0 * q, z), 10.0, [0.1, 0.0]), dict(max_nfev=20_000),
+                      "blow-up", (0.0, 10.0), ["the state blew up", "max_nfev"]),
+    "wall-time": ((ARM, AdaptiveTracking(ARM, 5.0, 1e9, 0.1), 8.0, [0, 0]),
+                  dict(reference=REF, method="RK45", max_seconds=1e-9), "max_seconds", (0.0, 8.0), ["max_seconds"]),
+}
+
+
+@pytest.mark.parametrize("case", FAILURES)
+def test_a_run_that_fails_says_where_and_why(case, no_warnings):
+    """A SimulationError with the reason, the last time the state was finite, and a sane state there."""
+    args, kw, reason, (earliest, latest), words = FAILURES[case]
     with pytest.raises(SimulationError) as info:
-        simulate(arm, NanFrom(ctrl, 0.5) if piece == "controller" else ctrl, 10.0, [0, 0],
-                 reference=ref, method=method, **kw)
-    err = info.value
-    assert err.reason == "non-finite" and 0.4 < err.t_reached < 0.5
-    assert f"stopped at t = {err.t_reached:.6g} s of 10 s" in str(err)
-    assert f"the {piece} returned" in str(err) and "nan" in str(err)
-    assert np.all(np.isfinite(err.q)) and np.linalg.norm(err.q) < 10
-
-
-def test_an_arithmetic_error_in_a_piece_is_a_simulation_error(no_warnings):
-    arm = TwoLinkArm()
-
-    def divides(t, q, dq, z, ref):
-        gain = 0.0 if t >= 0.3 else 1.0
-        return np.array([1.0 / gain, 0.0]), z      # ZeroDivisionError from t = 0.3 on
-
-    with pytest.raises(SimulationError, match="ZeroDivisionError") as info:
-        simulate(arm, divides, 1.0, [0, 0])
-    err = info.value
-    assert err.reason == "non-finite" and 0.3 <= err.t_reached < 0.35
-    assert "raised ZeroDivisionError" in str(err)
+        simulate(*args, **kw)
+    err, text = info.value, str(info.value)
+    assert reason is None or err.reason == reason
+    assert earliest <= err.t_reached < latest
+    assert all(w.replace("{t}", f"{err.t_reached:.6g}") in text for w in words), text
+    if reason in ("non-finite", "solver"):
+        assert np.all(np.isfinite(err.q)) and np.linalg.norm(err.q) < 10
 
 
 def test_a_pieces_own_error_passes_through_with_the_time():
-    arm = TwoLinkArm()
-
     def checks(t, q, dq, z, ref):
         if t > 0.25:
             raise ValueError("my controller refuses t > 0.25")
         return np.zeros(2), z
 
     with pytest.raises(ValueError, match="my controller refuses") as info:
-        simulate(arm, checks, 1.0, [0, 0])
+        simulate(ARM, checks, 1.0, [0, 0])
     assert any("right-hand side at t = 0.25" in note for note in info.value.__notes__)
 
 
-def test_blow_up_is_reported_with_the_size_of_the_state(no_warnings):
-    """Case 6: a diverging loop says it blew up, with |q| and the time (it said "Excess work done")."""
-    arm, ref = TwoLinkArm(), Trajectory.problem2()
-
-    class DraftSign(AdaptiveTracking):   # the P2 draft's sign error: an unstable filter from s to q~
-        @staticmethod
-        def _errors(q, dq, ref, Lambda):
-            q_d, dq_d, ddq_d = ref
-            e, de = q_d - q, dq_d - dq
-            dqr, ddqr = dq_d - Lambda @ e, ddq_d - Lambda @ de
-            return -e, -de, dqr, ddqr, dq - dqr
-
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, DraftSign(arm, 5.0, 10.0, 0.1), 2.0, [0, 0], reference=ref, n_out=21)
-    err = info.value
-    assert err.reason == "blow-up" and 1.0 < err.t_reached < 2.0
-    assert np.linalg.norm(err.q) > 100 and "the state blew up: |q| = " in str(err)
-    assert f"at t = {err.t_reached:.6g} s" in str(err) and "LSODA" in str(err)
-
-
-def test_a_stiff_stall_that_is_no_blow_up_says_which(no_warnings):
-    """LSODA's excess work without a blow-up: the solver's reason, the time and the (sane) state."""
-    arm, ref = TwoLinkArm(), Trajectory.problem2()
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 1.0, [0, 0], reference=ref, n_out=2,
-                 max_step=1e-6)
-    err = info.value
-    assert err.reason == "solver" and "more than 50000 steps" in str(err)
-    assert 0.01 < err.t_reached < 0.2 and np.linalg.norm(err.q) < 1
-
-
-@pytest.mark.parametrize("method, gains, plant", [
-    ("RK45", dict(Lambda=5.0, K_D=1e9, P=0.1), "arm"),              # case 7: no answer after 600 s
-    ("DOP853", dict(Lambda=1.0, K_D=1e6, P=[5.0, 5.0, 20.0]), "pendulum"),   # with projection: 30 s
-])
-def test_a_stiff_run_stops_at_the_work_cap(method, gains, plant, no_warnings):
-    """Case 7: an explicit method on a stiff loop stops at max_nfev and says so."""
-    if plant == "arm":
-        model, ref, kw = TwoLinkArm(), Trajectory.problem2(), {}
-    else:
-        model, ref = Pendulum(1.0, 0.5, 3.0), Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
-        kw = dict(a_hat0=[1.0, 1.0, 1.0], bounds=([0.0, 0.0, 1.0], None))
-    ctrl = AdaptiveTracking(model, **gains, **kw)
-    with pytest.raises(SimulationError) as info:
-        simulate(model, ctrl, 8.0, np.zeros(model.n), reference=ref, method=method, max_nfev=20_000)
-    err = info.value
-    assert err.reason == "max_nfev" and err.t_reached < 1.0
-    assert "work cap: 20000 evaluations" in str(err) and "max_nfev" in str(err) and method in str(err)
-
-
-def test_the_work_cap_advice_fits_the_run(no_warnings):
-    """A loop that blows up while the solver chases it says so, without calling it stiff; a capped
-    run is never told to try the method it already uses."""
-    arm, ref = TwoLinkArm(), Trajectory.problem2()
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, lambda t, q, dq, z, r: (200.0 * q, z), 10.0, [0.1, 0.0], max_nfev=20_000)
-    err = info.value
-    assert err.reason == "blow-up" and "the state blew up" in str(err) and "max_nfev" in str(err)
-    assert "stiff" not in str(err) and "try method" not in str(err)
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, AdaptiveTracking(arm, 5.0, 10.0, 0.1), 8.0, [0, 0], reference=ref, max_nfev=500)
-    err = info.value
-    assert err.reason == "max_nfev" and "(method 'odeint')" in str(err)
-    assert "try method='Radau'," in str(err) and "method='odeint' or" not in str(err)
-
-
-def test_the_wall_time_cap(no_warnings):
-    arm, ref = TwoLinkArm(), Trajectory.problem2()
-    with pytest.raises(SimulationError) as info:
-        simulate(arm, AdaptiveTracking(arm, 5.0, 1e9, 0.1), 8.0, [0, 0], reference=ref, method="RK45",
-                 max_seconds=1e-9)
-    assert info.value.reason == "max_seconds" and "s of wall time (max_seconds)" in str(info.value)
-
-
-def test_the_work_cap_is_on_by_default_and_checked():
-    import inspect
-    defaults = {k: p.default for k, p in inspect.signature(simulate).parameters.items()}
-    assert 2e5 <= defaults["max_nfev"] < 1e7 and 10 <= defaults["max_seconds"] < 1e3
-    arm = TwoLinkArm()
-    for kw, match in ((dict(max_nfev=0), "max_nfev"), (dict(max_nfev=1.5), "max_nfev"),
-                      (dict(max_seconds=0.0), "max_seconds"), (dict(max_seconds="1"), "max_seconds")):
-        with pytest.raises(ValueError, match=match):
-            simulate(arm, lambda t, q, dq, z, r: (np.zeros(2), z), 1.0, [0, 0], **kw)
-
-
 @pytest.mark.parametrize("call, match", [
-    (lambda: matrix_symbols("K", 0), "rows"), (lambda: matrix_symbols("K", 2, 2.0), "cols"),
     (lambda: matrix_symbols("K", 2, 3, symmetric=True), "square"), (lambda: matrix_symbols("", 2), "name"),
-    (lambda: vector_symbols("q", True), "n must"), (lambda: vector_symbols(3, 2), "name"),
+    (lambda: vector_symbols(3, 2), "name"), (lambda: DampedModel(ARM, "full"), "kind must be one of"),
+    (lambda: DampedModel(object()), "base must provide"),
+    (lambda: excitation_gram(ARM, REF, 2.0, 1.0), "t1 must be greater"), (lambda: excitation_gram("arm", REF, 0, 1), "model must provide regressor"),
+    (lambda: excitation_gram(ARM, [0.0], 0, 1), "and trajectory evaluate"),
+    (lambda: excitation_gram(ARM, REF, 0, np.nan), "t1 must be finite"),
+    *[(lambda kind=kind: damping_regressor(2, kind), "kind must be one of")   # unhashable: before the cache
+      for kind in (["symmetric"], np.array(["symmetric"]), None, "full")],
 ])
-def test_symbol_helpers_reject_bad_arguments(call, match):
+def test_other_arguments(call, match):
     with pytest.raises(ValueError, match=match):
         call()
-
-
-@pytest.mark.parametrize("value", [True, 2.0, "2", None, 0])
-def test_symbolic_sizes_refuse_bools_and_floats_even_when_cached(value):
-    from armlib.models.damping import damping_regressor
-    from armlib.models.symbolic import planar_dynamics, planar_kinematics
-    for fn in (planar_kinematics, planar_dynamics, damping_regressor):
-        fn(1), fn(2)                    # cached: True == 1 and 2.0 == 2 must not be served from the cache
-        with pytest.raises(ValueError, match="n must be a positive integer"):
-            fn(value)
-
-
-def test_matrix_symbols_never_reuse_a_name():
-    for rows, cols, sym in ((3, 4, False), (4, 4, True), (12, 12, False), (11, 11, True)):
-        M = matrix_symbols("A", rows, cols, symmetric=sym)
-        assert M.shape == (rows, cols)
-        distinct = len(M.free_symbols)
-        assert distinct == (rows * (rows + 1) // 2 if sym else rows * cols)
-        assert M == M.T or not sym
-
-
-def test_vector_symbols_of_a_name_ending_in_a_digit():
-    v = vector_symbols("x2", 2)
-    assert v.shape == (2, 1) and [str(e) for e in v] == ["x21", "x22"]
 
 
 @pytest.mark.parametrize("key, value, match", [

@@ -1,12 +1,16 @@
-"""The models against finite differences, their structure, and an independent
-Lagrangian derivation."""
+"""The models against finite differences, their structure, an independent Lagrangian derivation;
+and the models as values: immutable, replaceable, picklable, subclassable."""
+
+import dataclasses
+import pickle
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from armlib import Pendulum, PlanarArm, TwoLinkArm, simulate
-from armlib.models.symbolic import planar_dynamics
+from armlib import AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, Trajectory, TwoLinkArm, simulate
+from armlib.models.arm import _specialised
+from armlib.models.symbolic import matrix_symbols, planar_dynamics, planar_kinematics, vector_symbols
 
 
 def four_link():
@@ -183,7 +187,143 @@ def test_arm_forward_solves_the_model_as_numpy_does(rng):
         q, dq, tau = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
         ddq = arm.forward(q, dq, tau)
         assert ddq.shape == (4,)
-        H_fn, b_fn = arm._spec                        # its specialised H and C q' + g
+        H_fn, b_fn = _specialised(4, arm._par)        # its specialised H and C q' + g
         H, b = np.array(H_fn(*q)).reshape(4, 4), np.array(b_fn(*q, *dq))
         np.testing.assert_array_equal(ddq, np.linalg.solve(H, tau - b))
         np.testing.assert_allclose(arm.H(q) @ ddq + arm.C(q, dq) @ dq + arm.g(q), tau, atol=1e-12)
+
+
+def test_matrix_symbols_never_reuse_a_name():
+    for rows, cols, sym in ((3, 4, False), (4, 4, True), (12, 12, False), (11, 11, True)):
+        M = matrix_symbols("A", rows, cols, symmetric=sym)
+        assert M.shape == (rows, cols)
+        assert len(M.free_symbols) == (rows * (rows + 1) // 2 if sym else rows * cols)
+        assert M == M.T or not sym
+
+
+def test_vector_symbols_of_a_name_ending_in_a_digit():
+    assert [str(e) for e in vector_symbols("x2", 2)] == ["x21", "x22"]
+
+
+def test_the_cached_derivations_cannot_be_changed():
+    kin, dyn = planar_kinematics(2), planar_dynamics(2)
+    for matrix in (kin.q, kin.position[2], kin.jacobian[1], dyn.H, dyn.C, dyn.g):
+        with pytest.raises(TypeError):
+            matrix[0, 0] = 0
+    with pytest.raises(AttributeError):
+        dyn.H = sp.zeros(2, 2)
+
+
+VALUES = {   # a value, and one field with another admissible setting
+    "planar": (lambda: PlanarArm([1.0, 0.8, 0.6], [2, 1.5, 1], [0.5, 0.4, 0.3], [0.2, 0.1, 0.05]), "gravity", 0.0),
+    "two-link": (lambda: TwoLinkArm(m1=1.3, D=[[0.3, 0.05], [0.05, 0.2]]), "gravity", 0.0),
+    "two-link-D": (lambda: TwoLinkArm(), "D", [[0.4, 0.1], [0.1, 0.3]]),
+    "pendulum": (lambda: Pendulum(J=1.0, b=0.2, mgl=3.0), "mgl", 1.0),
+    "damped": (lambda: DampedModel(TwoLinkArm(D=np.diag([1.0, 2.0])), "diagonal"), "kind", "symmetric"),
+    "trajectory": (lambda: Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]]), "name", "renamed"),
+}
+
+
+@pytest.mark.parametrize("case", VALUES)
+def test_a_value_cannot_change_and_says_how_to_make_a_new_one(case):
+    make, name, other = VALUES[case]
+    x = make()
+    derived = [a for a in ("a", "n", "q_d", "l", "D") if hasattr(x, a) and a != name]
+    for attr in (name, *derived, "anything_new"):
+        with pytest.raises(dataclasses.FrozenInstanceError, match=rf"{type(x).__name__} is immutable, so {attr} "
+                                                                   r"cannot change: .*dataclasses\.replace"):
+            setattr(x, attr, other)
+    with pytest.raises(AttributeError):
+        delattr(x, name)
+    stored = [v for v in vars(x).values() if isinstance(v, np.ndarray)]
+    assert stored or case in ("damped", "trajectory")
+    for arr in stored:                                      # the arrays it keeps are read-only
+        with pytest.raises(ValueError, match="read-only"):
+            arr.flat[0] = 1.0
+    y = dataclasses.replace(x, **{name: other})            # a new one, checked again, derived afresh
+    assert type(y) is type(x) and not np.array_equal(getattr(x, name), getattr(y, name))
+
+
+@pytest.mark.parametrize("case, bad", [("planar", -1.0), ("two-link", np.nan), ("pendulum", -2.0),
+                                       ("damped", "full"), ("trajectory", 3)])
+def test_replace_checks_again(case, bad):
+    make, name, _ = VALUES[case]
+    with pytest.raises(ValueError, match=name):
+        dataclasses.replace(make(), **{name: bad})
+
+
+def test_a_replaced_arm_has_its_own_dynamics():
+    arm = TwoLinkArm()
+    flat = dataclasses.replace(arm, gravity=0.0)
+    q = np.array([0.3, -0.4])
+    assert np.abs(arm.g(q)).max() > 1 and np.array_equal(flat.g(q), np.zeros(2))
+    damped = dataclasses.replace(arm, D=[[0.4, 0.0], [0.0, 0.3]])
+    dq = np.array([1.0, -1.0])
+    assert not np.array_equal(damped.forward(q, dq, np.zeros(2)), arm.forward(q, dq, np.zeros(2)))
+    assert np.array_equal(damped.a, arm.a) and DampedModel(damped).a[5:].tolist() == [0.4, 0.0, 0.3]
+
+
+@pytest.mark.parametrize("case", VALUES)
+def test_a_value_pickles_to_the_same_numbers(case, rng):
+    x = VALUES[case][0]()
+    y = pickle.loads(pickle.dumps(x))
+    assert type(y) is type(x) and repr(y) == repr(x)
+    if isinstance(x, Trajectory):
+        times = np.linspace(0.0, 3.0, 7)
+        assert all(np.array_equal(u, v) for u, v in zip(x.evaluate(times), y.evaluate(times)))
+        assert x.q_d == y.q_d
+        return
+    n = x.n
+    for _ in range(3):
+        q, dq, u, w = (rng.normal(size=n) for _ in range(4))
+        if hasattr(x, "forward"):
+            assert np.array_equal(x.forward(q, dq, u), y.forward(q, dq, u))
+        if hasattr(x, "regressor"):
+            assert np.array_equal(x.Y(q, dq, u, w), y.Y(q, dq, u, w)) and np.array_equal(x.a, y.a)
+
+
+def test_unpickled_pieces_simulate_to_the_same_bits():
+    arm, ref = TwoLinkArm(D=[[0.3, 0.05], [0.05, 0.2]]), Trajectory.problem2()
+    model = DampedModel(arm)
+    arm2, ref2, model2 = pickle.loads(pickle.dumps((arm, ref, model)))
+    for fused in (True, False):
+        runs = [simulate(a, AdaptivePD(m, 5.0, 50.0, 10.0, 0.1), 1.0, [0, 0], reference=r, n_out=11, fused=fused)
+                for a, m, r in ((arm, model, ref), (arm2, model2, ref2))]
+        assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].a_hat, runs[1].a_hat)
+    pend = Pendulum(J=1.0, b=0.2, mgl=3.0)
+    sines = Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
+    runs = [simulate(p, AdaptiveTracking(p, 1.0, 2.0, 0.1), 1.0, [0.0], reference=r, n_out=11)
+            for p, r in ((pend, sines), pickle.loads(pickle.dumps((pend, sines))))]
+    assert np.array_equal(runs[0].q, runs[1].q)
+
+
+class JointLimited(TwoLinkArm):
+    """An engineer's own plant: a stiff spring beyond q2 = 2.6 rad, added in forward."""
+
+    def forward(self, q, dq, tau):
+        return super().forward(q, dq, tau - np.array([0.0, 500.0 * max(q[1] - 2.6, 0.0)]))
+
+
+@dataclasses.dataclass(frozen=True)
+class LimitedBy(TwoLinkArm):
+    """The same spring with its stiffness as a field of its own."""
+
+    k: float = 500.0
+
+    def forward(self, q, dq, tau):
+        return super().forward(q, dq, tau - np.array([0.0, self.k * max(q[1] - 2.6, 0.0)]))
+
+
+@pytest.mark.parametrize("cls", [JointLimited, LimitedBy])
+def test_a_subclass_of_a_value_still_works(cls):
+    arm = cls()
+    assert isinstance(arm, TwoLinkArm) and np.array_equal(arm.a, TwoLinkArm().a)
+    q, dq = np.array([0.0, 2.8]), np.zeros(2)
+    assert arm.forward(q, dq, np.zeros(2))[1] < TwoLinkArm().forward(q, dq, np.zeros(2))[1] - 50
+    heavier = dataclasses.replace(arm, m2=2.0)
+    assert type(heavier) is cls and heavier.m2 == 2.0 and heavier.a[2] == 2 * arm.a[2]
+    again = pickle.loads(pickle.dumps(heavier))
+    assert type(again) is cls and np.array_equal(again.forward(q, dq, np.zeros(2)), heavier.forward(q, dq, np.zeros(2)))
+    push = lambda t, q, dq, z, ref: (np.array([0.0, 30.0]) - 5 * dq, z)  # noqa: E731
+    free, limited = (simulate(a, push, 3.0, [0.0, 2.0], fused=False, n_out=301) for a in (TwoLinkArm(), arm))
+    assert limited.q[:, 1].max() < free.q[:, 1].max() - 0.1

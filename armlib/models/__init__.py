@@ -6,4 +6,5 @@ from .damping import DampedModel, damping_regressor
 from .pendulum import Pendulum
 from .trajectory import Trajectory
 
-__all__ = ["symbolic", "PlanarArm", "TwoLinkArm", "DampedModel", "damping_regressor", "Pendulum", "Trajectory"]
+__all__ = ["symbolic", "PlanarArm", "TwoLinkArm", "DampedModel", "damping_regressor", "Pendulum",
+           "Trajectory"]

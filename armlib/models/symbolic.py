@@ -1,191 +1,203 @@
-"""Symbolic derivations, done once with sympy: the single source of every formula.
-
-The book displays these expressions and the numeric models in :mod:`armlib.models.arm`
-are generated from them, so no formula is typed twice.
-
-Conventions (book/notation.md): q1 is measured from the +x axis, each later
-angle relative to the previous link, gravity acts along -y.
-
-Example
--------
->>> from armlib.models.symbolic import planar_kinematics
->>> kin = planar_kinematics(2)
->>> kin.position[2]          # end of link 2, (x, y)
-Matrix([
-[l1*cos(q1) + l2*cos(q1 + q2)],
-[l1*sin(q1) + l2*sin(q1 + q2)]])
-"""
+"""The sympy derivations, done once and cached (immutable): the one source of every formula the book
+shows and runs. Conventions (book/notation.md): q1 from the +x axis, each later angle relative to the
+previous link, gravity along -y."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import namedtuple
 from functools import lru_cache
+from types import MappingProxyType
 
 import sympy as sp
 
-__all__ = [
-    "planar_kinematics",
-    "planar_dynamics",
-    "christoffel_C",
-    "two_link_parameters",
-    "two_link_regressor",
-    "pendulum_regressor",
-    "linear_regressor",
-    "vector_symbols",
-    "matrix_symbols",
-]
+from .._checks import integer
+
+__all__ = ["planar_kinematics", "planar_dynamics", "christoffel_C", "two_link_parameters",
+           "two_link_regressor", "pendulum_regressor", "vector_symbols", "matrix_symbols"]
+
+Kinematics = namedtuple("Kinematics", "n q dq l lc m I gravity phi position jacobian com")
+Kinematics.__doc__ = "Symbols and forward kinematics of an n-link planar arm, made by planar_kinematics."
+Dynamics = namedtuple("Dynamics", "kin H C g kinetic potential")
+Dynamics.__doc__ = "H(q), C(q, q'), g(q) of a planar arm and its energies, made by planar_dynamics."
 
 
-def _check_size(name: str, value) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return value
+def _name(name) -> str:
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    return name
 
 
 def vector_symbols(name: str, n: int) -> sp.Matrix:
     """An n x 1 column of real symbols name1, ..., name<n>: a generic vector for an identity.
 
+    Parameters
+    ----------
+    name : str
+        The prefix, non-empty.
+    n : int
+        The length, at least 1.
+
+    Returns
+    -------
+    sympy.Matrix
+
+    Raises
+    ------
+    ValueError
+        If name or n breaks its rule.
+
+    Examples
+    --------
     >>> vector_symbols("q", 2).T
     Matrix([[q1, q2]])
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    # named one by one: sympy's range syntax would read "x21:3" (name "x2") as the empty range 21..2
-    return sp.Matrix([sp.Symbol(f"{name}{i + 1}", real=True) for i in range(_check_size("n", n))])
+    # one by one: sympy's range syntax would read "x21:3" (name "x2") as the empty range 21..2
+    return sp.Matrix([sp.Symbol(f"{_name(name)}{i + 1}", real=True) for i in range(integer("n", n, 1))])
 
 
 def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: bool = False) -> sp.Matrix:
-    """A rows x cols matrix of real symbols name_ij (1-based, as the book writes entries).
+    """A rows x cols matrix of real symbols name_ij, indexed from 1 as the book writes entries.
 
-    ``cols`` defaults to ``rows``. ``symmetric=True`` (square only) names the
-    entries with i <= j and mirrors them. From 10 rows or columns on the
-    indices are separated (``name_1,11``), so no two entries share a name.
+    Parameters
+    ----------
+    name : str
+        The prefix, non-empty.
+    rows, cols : int
+        The shape, at least 1 (``cols`` defaults to ``rows``); from 10 on, indices read ``name_1,11``.
+    symmetric : bool
+        Name the entries with i <= j only and mirror them (square only).
 
+    Returns
+    -------
+    sympy.Matrix
+
+    Raises
+    ------
+    ValueError
+        If an argument breaks its rule.
+
+    Examples
+    --------
     >>> matrix_symbols("K", 2, symmetric=True)
     Matrix([
     [K_11, K_12],
     [K_12, K_22]])
     """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    rows = _check_size("rows", rows)
-    cols = rows if cols is None else _check_size("cols", cols)
+    name, rows = _name(name), integer("rows", rows, 1)
+    cols = rows if cols is None else integer("cols", cols, 1)
     if symmetric and rows != cols:
         raise ValueError(f"a symmetric matrix must be square, got {rows} x {cols}")
     sep = "," if max(rows, cols) >= 10 else ""
 
     def entry(i, j):
-        if symmetric:
-            i, j = min(i, j), max(i, j)
+        i, j = (min(i, j), max(i, j)) if symmetric else (i, j)
         return sp.Symbol(f"{name}_{i + 1}{sep}{j + 1}", real=True)
 
     return sp.Matrix(rows, cols, entry)
 
 
-@dataclass(frozen=True)
-class Kinematics:
-    """Symbols and forward kinematics of an n-link planar arm."""
-
-    n: int
-    q: sp.Matrix
-    dq: sp.Matrix
-    l: tuple
-    lc: tuple
-    m: tuple
-    I: tuple
-    gravity: sp.Symbol
-    phi: tuple  # absolute link angles q1 + ... + qi
-    position: dict  # k -> 2x1 position of the end of link k (k = 0 is the base)
-    jacobian: dict  # k -> 2xn Jacobian of position[k]
-    com: tuple  # 2x1 position of each link's centre of mass
-
-
 @lru_cache(maxsize=None, typed=True)  # typed: True (== 1) is refused, not served from the cache
 def planar_kinematics(n: int) -> Kinematics:
-    """Forward kinematics of an n-link planar arm, eq. (eq:fk) of book/notation.md.
+    """Forward kinematics of an n-link planar arm: ``position[k] = sum_{j<=k} l_j (cos phi_j, sin phi_j)``
+    with ``phi_j = q_1 + ... + q_j`` (book/notation.md), and its Jacobian, by sympy.
 
-    ``position[k] = sum_{j<=k} l_j (cos phi_j, sin phi_j)`` with
-    ``phi_j = q_1 + ... + q_j``; ``jacobian[k]`` is its derivative with
-    respect to q, obtained with ``sympy.Matrix.jacobian`` (never typed).
+    Parameters
+    ----------
+    n : int
+        The number of links, at least 1.
+
+    Returns
+    -------
+    Kinematics
+        ``q``, ``dq`` (n x 1); the symbols ``l``, ``lc``, ``m``, ``I`` (n each: lengths, joint to centre
+        of mass distances, masses, inertias about the centre of mass) and ``gravity``; ``phi``;
+        ``position[k]``, ``jacobian[k]`` for k = 0 (the base) to n; ``com``, each centre of mass.
+
+    Raises
+    ------
+    ValueError
+        If n is not a positive integer.
+
+    Examples
+    --------
+    >>> planar_kinematics(2).position[2].T
+    Matrix([[l1*cos(q1) + l2*cos(q1 + q2), l1*sin(q1) + l2*sin(q1 + q2)]])
     """
-    _check_size("n", n)
-    q = sp.Matrix(sp.symbols(f"q1:{n + 1}", real=True))
-    dq = sp.Matrix(sp.symbols(f"dq1:{n + 1}", real=True))
-    pos = dict(positive=True)
-    l = sp.symbols(f"l1:{n + 1}", **pos)
-    lc = sp.symbols(f"lc1:{n + 1}", **pos)
-    m = sp.symbols(f"m1:{n + 1}", **pos)
-    I = sp.symbols(f"I1:{n + 1}", **pos)
-    g0 = sp.Symbol("g", positive=True)
+    integer("n", n, 1)
+    q = sp.ImmutableMatrix(sp.symbols(f"q1:{n + 1}", real=True))
+    dq = sp.ImmutableMatrix(sp.symbols(f"dq1:{n + 1}", real=True))
+    l, lc, m, I = (sp.symbols(f"{s}1:{n + 1}", positive=True) for s in ("l", "lc", "m", "I"))
     phi = tuple(sum(q[:i + 1]) for i in range(n))
-    position = {0: sp.zeros(2, 1)}
-    com = []
+    position, com = [sp.zeros(2, 1)], []
     for i in range(n):
         u = sp.Matrix([sp.cos(phi[i]), sp.sin(phi[i])])
-        com.append(position[i] + lc[i] * u)
-        position[i + 1] = position[i] + l[i] * u
-    jacobian = {k: position[k].jacobian(q) for k in position}
-    return Kinematics(n, q, dq, l, lc, m, I, g0, phi, position, jacobian, tuple(com))
+        com.append((position[i] + lc[i] * u).as_immutable())
+        position.append(position[i] + l[i] * u)
+    return Kinematics(n, q, dq, l, lc, m, I, sp.Symbol("g", positive=True), phi,
+                      tuple(p.as_immutable() for p in position),
+                      tuple(p.jacobian(q).as_immutable() for p in position), tuple(com))
 
 
 def christoffel_C(H: sp.Matrix, q: sp.Matrix, dq: sp.Matrix) -> sp.Matrix:
-    """C(q, q') from the Christoffel symbols of H (eq:christoffel).
+    """C(q, q') of eq:model from the Christoffel symbols of H, so that dH/dt - 2C is skew-symmetric:
+    ``C_ij = sum_k 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) q'_k``.
 
-    ``C_ij = sum_k 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) q'_k``; with this
-    choice dH/dt - 2C is skew-symmetric.
+    Parameters
+    ----------
+    H : sympy.Matrix
+        A symmetric n x n matrix in q.
+    q, dq : sympy.Matrix
+        The n x 1 joint angles and velocities.
+
+    Returns
+    -------
+    sympy.Matrix
+
+    Examples
+    --------
+    >>> q, dq = vector_symbols("q", 1), vector_symbols("dq", 1)
+    >>> christoffel_C(sp.Matrix([[2 + sp.cos(q[0])]]), q, dq)
+    Matrix([[-dq1*sin(q1)/2]])
     """
-    n = H.shape[0]
-    C = sp.zeros(n, n)
-    for i in range(n):
-        for j in range(n):
-            C[i, j] = sum(
-                sp.Rational(1, 2)
-                * (H[i, j].diff(q[k]) + H[i, k].diff(q[j]) - H[j, k].diff(q[i]))
-                * dq[k]
-                for k in range(n)
-            )
-    return C
-
-
-@dataclass(frozen=True)
-class Dynamics:
-    kin: Kinematics
-    H: sp.Matrix
-    C: sp.Matrix
-    g: sp.Matrix
-    kinetic: sp.Expr
-    potential: sp.Expr
-
-
-def _com_jacobian_columns(kin: Kinematics, k: int):
-    """Column j of the Jacobian of link k's centre of mass, as {a: r_a}.
-
-    c_k = sum_{a<k} l_a u_a + lc_k u_k with u_a = (cos phi_a, sin phi_a), and
-    d phi_a / d q_j = 1 for j <= a, so dc_k/dq_j = sum_{j<=a<=k} r_a u_a^perp
-    with r_a = l_a (a < k), r_k = lc_k. (Indices from 0.)
-    """
-    r = [kin.l[a] for a in range(k)] + [kin.lc[k]]
-    return [{a: r[a] for a in range(j, k + 1)} for j in range(kin.n)]
+    return sp.Matrix(H.shape[0], H.shape[0], lambda i, j: sum(
+        sp.Rational(1, 2) * (H[i, j].diff(q[k]) + H[i, k].diff(q[j]) - H[j, k].diff(q[i])) * dq[k]
+        for k in range(H.shape[0])))
 
 
 @lru_cache(maxsize=None, typed=True)
 def planar_dynamics(n: int) -> Dynamics:
-    """H(q), C(q, q'), g(q) of an n-link planar arm in the vertical plane.
+    """H(q), C(q, q'), g(q) of eq:model for an n-link planar arm in the vertical plane.
 
-    H is assembled from the links' Jacobians (eq:H-jacobians),
-    ``H = sum_k m_k Jv_k^T Jv_k + I_k Jw_k^T Jw_k``, with Jv_k the Jacobian of
-    link k's centre of mass and Jw_k = [1 ... 1 0 ... 0] its angular-velocity
-    row. The columns of Jv_k are sums of the perpendicular unit vectors
-    u_a^perp of the links, and u_a^perp . u_b^perp = cos(phi_a - phi_b), which
-    gives H in compact form without a trigonometric simplification. C follows
-    from the Christoffel symbols and g = dP/dq with P = sum_k m_k g y_ck.
-    (tests/test_models.py checks all three against an independent
-    Euler-Lagrange derivation and the Jacobians against finite differences.)
+    ``H = sum_k m_k Jv_k^T Jv_k + I_k Jw_k^T Jw_k``: column j of Jv_k sums ``r_a u_a^perp`` over
+    j <= a <= k (r_a = l_a, r_k = lc_k), and ``u_a^perp . u_b^perp = cos(phi_a - phi_b)`` keeps H
+    compact. C is christoffel_C(H), g = dP/dq.
+
+    Parameters
+    ----------
+    n : int
+        The number of links, at least 1.
+
+    Returns
+    -------
+    Dynamics
+        ``kin`` (the Kinematics), ``H``, ``C``, ``g``, ``kinetic`` = 1/2 q'^T H q' and ``potential``
+        P = sum_k m_k g y_ck.
+
+    Raises
+    ------
+    ValueError
+        If n is not a positive integer.
+
+    Examples
+    --------
+    >>> planar_dynamics(1).H
+    Matrix([[I1 + lc1**2*m1]])
     """
     kin = planar_kinematics(n)
     H = sp.zeros(n, n)
     for k in range(n):
-        cols = _com_jacobian_columns(kin, k)
+        r = [kin.l[a] for a in range(k)] + [kin.lc[k]]
+        cols = [{a: r[a] for a in range(j, k + 1)} for j in range(n)]  # column j of Jv_k, as {a: r_a}
         for i in range(n):
             for j in range(n):
                 dot = sum(ra * rb * sp.cos(kin.phi[a] - kin.phi[b])
@@ -196,80 +208,85 @@ def planar_dynamics(n: int) -> Dynamics:
     P = sum(kin.m[k] * kin.gravity * kin.com[k][1] for k in range(n))
     g = sp.Matrix([P]).jacobian(kin.q).T
     T = sp.Rational(1, 2) * (kin.dq.T * H * kin.dq)[0, 0]
-    return Dynamics(kin, H, C, g, T, P)
-
-
-def linear_regressor(expr: sp.Matrix, a_defs: dict, eliminate) -> tuple[sp.Matrix, sp.Matrix]:
-    """Factor ``expr`` as ``Y a`` for grouped parameters ``a`` (eq:regressor).
-
-    ``a_defs`` maps each grouped-parameter symbol to its definition in physical
-    parameters; ``eliminate`` lists as many physical symbols, which are solved
-    for and substituted. The result is checked, not trusted: Y must be free of
-    every physical symbol and ``expr - Y a`` must simplify to zero.
-    """
-    a = sp.Matrix(list(a_defs))
-    eqs = [sym - d for sym, d in a_defs.items()]
-    sols = sp.solve(eqs, list(eliminate), dict=True)
-    if len(sols) != 1:
-        raise ValueError(f"grouping is not uniquely invertible: {len(sols)} solutions")
-    e = expr.subs(sols[0]).applyfunc(lambda x: sp.expand(sp.cancel(x)))
-    Y = e.jacobian(a)
-    physical = set().union(*(d.free_symbols for d in a_defs.values()))
-    left = Y.free_symbols & physical
-    if left:
-        raise ValueError(f"expr is not linear in the grouped parameters: Y contains {left}")
-    if (e - Y * a).applyfunc(sp.expand) != sp.zeros(*e.shape):
-        raise ValueError("expr - Y a does not simplify to zero")
-    return Y, a
+    return Dynamics(kin, H.as_immutable(), C.as_immutable(), g.as_immutable(), T, P)
 
 
 @lru_cache(maxsize=None)
 def two_link_parameters():
-    """The five grouped parameters of the problem set, as (symbols, definitions)."""
-    d = planar_dynamics(2)
-    k = d.kin
-    m1, m2 = k.m
-    l1, _ = k.l
-    lc1, lc2 = k.lc
-    I1, I2 = k.I
-    g0 = k.gravity
+    """The five grouped parameters a of the two-link arm in eq:regressor.
+
+    Returns
+    -------
+    a : tuple of sympy.Symbol
+        a1, ..., a5.
+    defs : mapping
+        Read-only: ``a1 = m1 lc1^2 + m2 l1^2 + I1``, ``a2 = m2 lc2^2 + I2``, ``a3 = m2 l1 lc2``,
+        ``a4 = (m1 lc1 + m2 l1) g``, ``a5 = m2 lc2 g``.
+    eliminate : tuple of sympy.Symbol
+        (I1, I2, lc2, lc1, g), the physical symbols they replace.
+
+    Examples
+    --------
+    >>> a, defs, _ = two_link_parameters()
+    >>> defs[a[2]]
+    l1*lc2*m2
+    """
+    k = planar_kinematics(2)
+    (m1, m2), (l1, _), (lc1, lc2), (I1, I2), g0 = k.m, k.l, k.lc, k.I, k.gravity
     a = sp.symbols("a1:6", real=True)
-    defs = {
-        a[0]: m1 * lc1**2 + m2 * l1**2 + I1,
-        a[1]: m2 * lc2**2 + I2,
-        a[2]: m2 * l1 * lc2,
-        a[3]: (m1 * lc1 + m2 * l1) * g0,
-        a[4]: m2 * lc2 * g0,
-    }
-    return a, defs, (I1, I2, lc2, lc1, g0)
+    defs = {a[0]: m1 * lc1**2 + m2 * l1**2 + I1, a[1]: m2 * lc2**2 + I2, a[2]: m2 * l1 * lc2,
+            a[3]: (m1 * lc1 + m2 * l1) * g0, a[4]: m2 * lc2 * g0}
+    return a, MappingProxyType(defs), (I1, I2, lc2, lc1, g0)
 
 
 @lru_cache(maxsize=None)
 def two_link_regressor():
-    """Y(q, q', q'_r, q''_r) with Y a = H q''_r + C q'_r + g (eq:regressor).
+    """Y(q, q', q'_r, q''_r) of eq:regressor for the two-link arm, ``Y a = H q''_r + C q'_r + g``: the
+    Jacobian in a once two_link_parameters is solved for its physical symbols, checked free of them.
 
-    Returns ``(Y, a, dqr, ddqr)``: the 2 x 5 regressor, the symbols a1..a5 and
-    the symbols of q'_r and q''_r.
+    Returns
+    -------
+    Y, a, dqr, ddqr : sympy.ImmutableMatrix
+        The 2 x 5 regressor, the symbols a1..a5, and those of q'_r and q''_r.
+
+    Examples
+    --------
+    >>> two_link_regressor()[0][:, 4].T      # a5's column: gravity on link 2
+    Matrix([[cos(q1 + q2), cos(q1 + q2)]])
     """
     d = planar_dynamics(2)
     dqr = sp.Matrix(sp.symbols("dqr1:3", real=True))
     ddqr = sp.Matrix(sp.symbols("ddqr1:3", real=True))
-    expr = d.H * ddqr + d.C * dqr + d.g
-    a, defs, eliminate = two_link_parameters()
-    Y, a_vec = linear_regressor(expr, defs, eliminate)
-    return Y, a_vec, dqr, ddqr
+    a_sym, defs, eliminate = two_link_parameters()
+    a = sp.Matrix(a_sym)
+    (solution,) = sp.solve([s - e for s, e in defs.items()], list(eliminate), dict=True)
+    expr = (d.H * ddqr + d.C * dqr + d.g).subs(solution).applyfunc(lambda x: sp.expand(sp.cancel(x)))
+    Y = expr.jacobian(a)
+    physical = set().union(*(e.free_symbols for e in defs.values()))
+    if Y.free_symbols & physical or (expr - Y * a).applyfunc(sp.expand) != sp.zeros(2, 1):
+        raise AssertionError("H q''_r + C q'_r + g is not Y a")  # pragma: no cover
+    return Y.as_immutable(), a.as_immutable(), dqr.as_immutable(), ddqr.as_immutable()
 
 
 @lru_cache(maxsize=None)
 def pendulum_regressor():
-    """Pendulum J q'' + b q'|q'| + mgl sin q = tau: Y = [q''_r, q'|q'|, sin q].
+    """The pendulum's regressor ``Y = [q''_r, q'|q'|, sin q]`` of eq:p4-Y, the Jacobian of the model
+    ``J q''_r + b q'|q'| + mgl sin q`` (eq:p4-model) in a = (J, b, mgl).
 
-    Returns ``(Y, a, symbols)`` with ``symbols = (q, dq, dqr, ddqr)``; Y is
-    obtained as the Jacobian of J q''_r + b q'|q'| + mgl sin q in (J, b, mgl).
+    Returns
+    -------
+    Y, a : sympy.ImmutableMatrix
+        1 x 3 and 3 x 1.
+    symbols : tuple
+        (q, dq, dqr, ddqr).
+
+    Examples
+    --------
+    >>> pendulum_regressor()[0]
+    Matrix([[ddqr, dq*Abs(dq), sin(q)]])
     """
     q, dq, dqr, ddqr = sp.symbols("q dq dqr ddqr", real=True)
     J, b, mgl = sp.symbols("J b mgl", positive=True)
-    expr = sp.Matrix([J * ddqr + b * dq * sp.Abs(dq) + mgl * sp.sin(q)])
-    a = sp.Matrix([J, b, mgl])
-    Y = expr.jacobian(a)
+    a = sp.ImmutableMatrix([J, b, mgl])
+    Y = sp.ImmutableMatrix([J * ddqr + b * dq * sp.Abs(dq) + mgl * sp.sin(q)]).jacobian(a)
     return Y, a, (q, dq, dqr, ddqr)

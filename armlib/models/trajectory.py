@@ -1,28 +1,26 @@
-"""Reference trajectories q_d(t) with q'_d and q''_d differentiated by sympy."""
+"""Reference trajectories q_d(t), with q'_d and q''_d differentiated by sympy."""
 
 from __future__ import annotations
 
 import numpy as np
 import sympy as sp
 
-from .._checks import real_array, vector
+from .._checks import derive, finite_scalar, real_array, value, vector
 
 __all__ = ["Trajectory", "t"]
 
-#: the time symbol used in every trajectory expression
+#: the time symbol of every trajectory expression
 t = sp.Symbol("t", real=True)
+
+#: the functions a trajectory may use: smooth where defined, and printable by lambdify for math and numpy
+FUNCTIONS = (sp.exp, sp.log, sp.sin, sp.cos, sp.tan, sp.sinh, sp.cosh, sp.tanh, sp.asin, sp.acos, sp.atan,
+             sp.asinh, sp.acosh, sp.atanh)
+_ALLOWED = (sp.Symbol, sp.Rational, sp.Float, sp.Add, sp.Mul, sp.Pow, type(sp.pi), type(sp.E), *FUNCTIONS)
 
 
 def _expression(name: str, e) -> sp.Expr:
-    """One joint's q_d(t) as a real sympy expression in armlib's ``t``.
-
-    A string is parsed with ``t`` meaning armlib's t; a user's own symbol named
-    ``t`` (whatever its assumptions) is replaced by it. Any other symbol, an
-    undefined function, an imaginary unit, or something that is not an
-    expression is a ValueError naming it.
-    """
-    if e is None or isinstance(e, (bool, np.bool_)):
-        raise ValueError(f"{name} must be an expression in t, got {e!r}")
+    """One joint's q_d(t) as a sympy expression in armlib's ``t``, which a string's t or a user's own
+    symbol named t means; anything else is a ValueError that names it and says what is allowed."""
     try:
         expr = sp.parse_expr(e, local_dict={"t": t}) if isinstance(e, str) else sp.sympify(e, strict=True)
     except (sp.SympifyError, SyntaxError, TypeError, ValueError) as exc:
@@ -34,21 +32,41 @@ def _expression(name: str, e) -> sp.Expr:
     if extra:
         raise ValueError(f"{name} = {expr} may depend only on the time t, but it also has "
                          f"{', '.join(extra)}: substitute numbers for them, e.g. expr.subs({extra[0]}, 1.0)")
-    undefined = expr.atoms(sp.core.function.AppliedUndef)
-    if undefined:
-        raise ValueError(f"{name} = {expr} uses the undefined function(s) {', '.join(map(str, undefined))}")
-    if expr.has(sp.I) or expr.is_real is False:
-        raise ValueError(f"{name} = {expr} is not real")
+    other = sorted({type(x).__name__ for x in sp.preorder_traversal(expr) if not isinstance(x, _ALLOWED)})
+    if other:
+        allowed = ", ".join(f.__name__ for f in FUNCTIONS)
+        raise ValueError(f"{name} = {expr} uses {', '.join(other)}; a trajectory may use real numbers, pi, "
+                         f"E, t, +, -, *, /, ** and only the functions {allowed}, smooth ones whose "
+                         "derivatives lambdify can print")
     return expr
 
 
+@value
 class Trajectory:
-    """q_d(t), q'_d(t), q''_d(t) from sympy expressions in ``armlib.models.trajectory.t``.
+    """q_d(t), q'_d(t), q''_d(t) from sympy expressions in ``armlib.models.trajectory.t``, an immutable
+    value; sympy takes the derivatives, so only q_d is written down.
 
-    The derivatives are taken by sympy, so only q_d is ever written down. An
-    expression may also be a string (``"2*(1 - exp(-t))"``) or use a symbol of
-    its own named ``t``: either is read in armlib's ``t``.
+    Parameters
+    ----------
+    exprs : expression, str, or sequence of them
+        q_d, one per joint, in t (a string such as ``"2*(1 - exp(-t))"``, or a symbol of one's own
+        named t, is read in armlib's t), with no function but those of FUNCTIONS.
+    name : str
+        A label for messages.
 
+    Attributes
+    ----------
+    n : int
+    q_d, dq_d, ddq_d : sympy.ImmutableMatrix
+        n x 1.
+
+    Raises
+    ------
+    ValueError
+        If an expression has another symbol or a function outside FUNCTIONS.
+
+    Examples
+    --------
     >>> from sympy import exp
     >>> ref = Trajectory([2 * (1 - exp(-t)), 3 * (1 - exp(-2 * t))])
     >>> qd, dqd, ddqd = ref(0.0)
@@ -58,40 +76,44 @@ class Trajectory:
     array([9.])
     """
 
-    def __init__(self, exprs, name: str = ""):
+    exprs: tuple
+    name: str = ""
+
+    def __post_init__(self):
+        exprs = self.exprs
         if isinstance(exprs, (sp.MatrixBase, np.ndarray)):
             exprs = list(exprs) if 1 in exprs.shape or np.ndim(exprs) == 1 else [exprs]
         elif not isinstance(exprs, (list, tuple)):
             exprs = [exprs]
         if not exprs:
             raise ValueError("exprs must hold one expression per joint, got none")
-        if not isinstance(name, str):
-            raise ValueError(f"name must be a string, got {name!r}")
-        exprs = [_expression(f"exprs[{i}]", e) for i, e in enumerate(exprs)]
-        self.n = len(exprs)
-        self.name = name
-        self.q_d = sp.Matrix(exprs)
-        self.dq_d = self.q_d.diff(t)
-        self.ddq_d = self.dq_d.diff(t)
-        flat = [*self.q_d, *self.dq_d, *self.ddq_d]  # flat: cse does not enter nested lists
-        self._scalar = sp.lambdify(t, flat, modules="math", cse=True)
-        self._vector = sp.lambdify(t, flat, modules="numpy", cse=True)
+        if not isinstance(self.name, str):
+            raise ValueError(f"name must be a string, got {self.name!r}")
+        q_d = sp.ImmutableMatrix([_expression(f"exprs[{i}]", e) for i, e in enumerate(exprs)])
+        dq_d = q_d.diff(t)
+        ddq_d = dq_d.diff(t)
+        flat = [*q_d, *dq_d, *ddq_d]  # flat: cse does not enter nested lists
+        derive(self, exprs=tuple(q_d), n=len(q_d), q_d=q_d, dq_d=dq_d, ddq_d=ddq_d,
+               _scalar=sp.lambdify(t, flat, modules="math", cse=True),
+               _vector=sp.lambdify(t, flat, modules="numpy", cse=True))
 
-    def __call__(self, time: float):
-        """(q_d, q'_d, q''_d) at one time, each of shape (n,)."""
+    def __call__(self, t: float):
+        """(q_d, q'_d, q''_d) at one time t, each of shape (n,); ValueError unless t is a finite real
+        number and the trajectory is finite there."""
+        t = finite_scalar("t", t)
         try:
-            v = np.array(self._scalar(time))
+            v = np.array(self._scalar(t))
         except (ArithmeticError, ValueError) as exc:  # 1/t at 0, log or sqrt of a negative number
-            raise ValueError(self._undefined(time, f"{type(exc).__name__}: {exc}")) from None
+            raise ValueError(self._undefined(t, f"{type(exc).__name__}: {exc}")) from None
         if v.dtype.kind not in "iuf":  # (-1.0)**0.5 is complex in Python
-            raise ValueError(self._undefined(time, f"not real: {v}"))
+            raise ValueError(self._undefined(t, f"not real: {v}"))
         v = v.astype(float, copy=False)
         n = self.n
         return v[:n], v[n:2 * n], v[2 * n:]
 
     def evaluate(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q'_d, q''_d) on a time grid, each of shape (len(times), n); ValueError
-        where the trajectory is not finite."""
+        """(q_d, q'_d, q''_d) on a grid of times, each of shape (len(times), n); ValueError unless the
+        times are a 1-D array of finite reals and the trajectory is finite on them."""
         times = vector("times", times)
         with np.errstate(all="ignore"):
             cols = [np.broadcast_to(np.asarray(v), times.shape) for v in self._vector(times)]
@@ -109,30 +131,44 @@ class Trajectory:
         label = f"{self.name!r} " if self.name else ""
         return f"the trajectory {label}is not finite at t = {time:g} s ({why}); q_d = {list(self.q_d)}"
 
-    # -- the trajectories the book uses -----------------------------------
     @classmethod
     def problem2(cls) -> "Trajectory":
-        """theta_d1 = 2 (1 - e^-t), theta_d2 = 3 (1 - e^-2t) of Problem 2."""
+        """theta_d1 = 2 (1 - e^-t), theta_d2 = 3 (1 - e^-2t), the trajectory of Problem 2."""
         return cls([2 * (1 - sp.exp(-t)), 3 * (1 - sp.exp(-2 * t))], name="problem 2")
 
     @classmethod
     def constant(cls, q) -> "Trajectory":
-        """A set point: q_d constant, q'_d = q''_d = 0."""
-        q = vector("q", q)
-        return cls([sp.Float(v) for v in q], name="set point")
+        """A set point q: q_d = q, q'_d = q''_d = 0; ValueError unless q is a 1-D array of finite reals."""
+        return cls([sp.Float(v) for v in vector("q", q)], name="set point")
 
     @classmethod
     def sinusoids(cls, amplitudes, frequencies, offsets=None) -> "Trajectory":
-        """q_d,i = offset_i + sum_k A_ik sin(w_ik t): one row of A and w per joint."""
+        """q_d,i = offset_i + sum_k A_ik sin(w_ik t): one row of A and of w per joint.
+
+        Parameters
+        ----------
+        amplitudes, frequencies : array_like
+            A and w (rad/s), finite, non-empty, of one shape (n, K); a 1-D array is one joint.
+        offsets : array_like, optional
+            n offsets, default zero.
+
+        Raises
+        ------
+        ValueError
+            If A or w is empty, not finite, or the shapes disagree.
+
+        Examples
+        --------
+        >>> Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.0]])(0.0)[1]      # A_1 w_1 + A_2 w_2
+        array([2.])
+        """
         A = np.atleast_2d(real_array("amplitudes", amplitudes))
         w = np.atleast_2d(real_array("frequencies", frequencies))
-        if A.shape != w.shape:
-            raise ValueError(f"amplitudes {A.shape} and frequencies {w.shape} must have one shape")
+        if A.shape != w.shape or A.ndim != 2 or A.size == 0:
+            raise ValueError(f"amplitudes and frequencies must be non-empty arrays of one shape (n joints, "
+                             f"K terms), got shapes {A.shape} and {w.shape}")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(w))):
-            raise ValueError("amplitudes and frequencies must be finite")
+            raise ValueError(f"amplitudes and frequencies must be finite, got {A.tolist()} and {w.tolist()}")
         off = np.zeros(A.shape[0]) if offsets is None else vector("offsets", offsets, A.shape[0])
-        exprs = [
-            sp.Float(off[i]) + sum(sp.Float(A[i, k]) * sp.sin(sp.Float(w[i, k]) * t) for k in range(A.shape[1]))
-            for i in range(A.shape[0])
-        ]
-        return cls(exprs, name="sum of sinusoids")
+        return cls([sp.Float(off[i]) + sum(sp.Float(A[i, k]) * sp.sin(sp.Float(w[i, k]) * t)
+                    for k in range(A.shape[1])) for i in range(A.shape[0])], name="sum of sinusoids")
