@@ -3,8 +3,6 @@
 A validator takes an argument's name and value, and returns the value checked, or raises a ValueError
 that names the argument, states the rule it enforces and shows the value that broke it."""
 
-from __future__ import annotations
-
 import dataclasses
 import functools
 import math

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armlib import (AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, SimulationError, TwoLinkArm,
-                    Trajectory, damping_regressor, excitation_gram, simulate)
+from armlib import (AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, SimulationError,
+                    Trajectory, TwoLinkArm, damping_regressor, excitation_gram, simulate)
 from armlib._checks import spd_matrix, time_grid
 from armlib.models.symbolic import matrix_symbols, planar_dynamics, planar_kinematics, vector_symbols
 
@@ -48,7 +48,8 @@ def test_real_array_refuses_what_is_not_a_real_number(value, site):
 
 
 @pytest.mark.parametrize("call, shown", [
-    (lambda: AdaptiveTracking(ARM, 5.0, 1j, 0.1), "1j"), (lambda: AdaptiveTracking(ARM, 5.0, [1, "a"], 0.1), r"\[1, 'a'\]"),
+    (lambda: AdaptiveTracking(ARM, 5.0, 1j, 0.1), "1j"),
+    (lambda: AdaptiveTracking(ARM, 5.0, [1, "a"], 0.1), r"\[1, 'a'\]"),
     (lambda: Pendulum(J=None, b=0.1, mgl=1.0), "None"),
 ])
 def test_a_refusal_shows_the_value(call, shown):
@@ -67,18 +68,21 @@ def test_real_numbers_of_other_types_are_accepted():
 @pytest.mark.parametrize("call, match", [   # lengths, masses, inertias: positive, finite, one per link
     (lambda: PlanarArm(**{**GOOD, "l": [1, 0]}), "every entry of l must be positive"),
     (lambda: PlanarArm(**{**GOOD, "l": [1, -1]}), "l"), (lambda: PlanarArm(**{**GOOD, "m": [1, 0]}), "m"),
-    (lambda: PlanarArm(**{**GOOD, "I": [0.1, -0.1]}), "I"), (lambda: PlanarArm(**{**GOOD, "lc": [-0.5, 0.5]}), "lc"),
+    (lambda: PlanarArm(**{**GOOD, "I": [0.1, -0.1]}), "I"),
+    (lambda: PlanarArm(**{**GOOD, "lc": [-0.5, 0.5]}), "lc"),
     (lambda: PlanarArm(**{**GOOD, "I": [0.1, np.nan]}), "I must be finite"),
     (lambda: PlanarArm(**{**GOOD, "l": [1, np.inf]}), "l must be finite"),
     (lambda: PlanarArm(**{**GOOD, "l": [[1, 1]]}), "l must be a 1-D array"),
     (lambda: PlanarArm(**{**GOOD, "m": [1, 1, 1]}), "m must have one entry per link, 2 like l, got 3"),
     (lambda: PlanarArm(**{**GOOD, "lc": [0.5]}), "lc must have one entry per link"),
-    (lambda: PlanarArm(l=[1.0] * 7, m=[1] * 7, lc=[1] * 7, I=[1] * 7), "l must hold one length per link, 1 to 6"),
+    (lambda: PlanarArm(l=[1.0] * 7, m=[1] * 7, lc=[1] * 7, I=[1] * 7),
+     "l must hold one length per link, 1 to 6"),
     (lambda: PlanarArm(l=[], m=[], lc=[], I=[]), r"^l must hold one length per link, 1 to 6 links .*got 0"),
     (lambda: PlanarArm(**GOOD, gravity=-9.81), "gravity must be non-negative"),
     (lambda: TwoLinkArm(m1=0), "m1 must be positive"), (lambda: TwoLinkArm(l2=-1), "l2"),
     (lambda: TwoLinkArm(lc1=-0.1), "lc1 must be non-negative"), (lambda: TwoLinkArm(I1=np.nan), "I1"),
-    (lambda: TwoLinkArm(gravity=np.inf), "gravity"), (lambda: TwoLinkArm(D=[[1, 2], [0, 1]]), "D must be symmetric"),
+    (lambda: TwoLinkArm(gravity=np.inf), "gravity"),
+    (lambda: TwoLinkArm(D=[[1, 2], [0, 1]]), "D must be symmetric"),
     (lambda: TwoLinkArm(D=[[-1, 0], [0, 1]]), "D must be positive semidefinite"),
     (lambda: Pendulum(J=0, b=0.1, mgl=1), "J must be positive"), (lambda: Pendulum(J=1, b=-0.1, mgl=1), "b"),
     (lambda: Pendulum(J=1, b=0.1, mgl=np.nan), "mgl must be finite"),
@@ -88,10 +92,12 @@ def test_physical_parameters(call, match):
         call()
 
 
-@pytest.mark.parametrize("name, value", [("m1", 1e200), ("l2", 1e60), ("I1", 1e300), ("lc2", 1e51), ("gravity", 1e80)])
+@pytest.mark.parametrize("name, value", [("m1", 1e200), ("l2", 1e60), ("I1", 1e300), ("lc2", 1e51),
+                                         ("gravity", 1e80)])
 def test_parameters_too_large_for_finite_dynamics_are_refused(name, value):
     """At the bound H and g are finite, and so is det H; far above it they would overflow."""
-    with pytest.raises(ValueError, match=rf"^{name} must be at most 1e\+50 \(so that H\(q\) and g\(q\) stay finite\)"):
+    rule = r"must be at most 1e\+50 \(so that H\(q\) and g\(q\) stay finite\)"
+    with pytest.raises(ValueError, match=rf"^{name} {rule}"):
         TwoLinkArm(**{name: value})
     with pytest.raises(ValueError, match=r"^m must be at most 1e\+50"):
         PlanarArm(**{**GOOD, "m": [1.0, value]})
@@ -102,27 +108,32 @@ def test_parameters_too_large_for_finite_dynamics_are_refused(name, value):
 
 @pytest.mark.parametrize("call, match", [   # every n-vector argument: real, 1-D, n long, finite
     (lambda: ARM.H([0.1]), "q must have length 2"), (lambda: ARM.H([0.1, np.nan]), "q must be finite"),
-    (lambda: ARM.C([0, 0], [0, 0, 0]), "dq must have length 2"), (lambda: ARM.energy([[0, 0]], [0, 0]), "q must be a 1-D"),
-    (lambda: ARM.Y([0, 0], [0, 0], [0, 0], [0]), "ddqr"), (lambda: ARM.forward_dynamics([0, 0], [0, 0], [1, np.inf]), "tau"),
+    (lambda: ARM.C([0, 0], [0, 0, 0]), "dq must have length 2"),
+    (lambda: ARM.energy([[0, 0]], [0, 0]), "q must be a 1-D"),
+    (lambda: ARM.Y([0, 0], [0, 0], [0, 0], [0]), "ddqr"),
+    (lambda: ARM.forward_dynamics([0, 0], [0, 0], [1, np.inf]), "tau"),
     (lambda: Pendulum(1.0, 0.1, 1.0).Y([0.0, 1.0], 0, 0, 0), "q must have length 1"),
-    (lambda: DampedModel(ARM).Y([0, 0], [0, 0], [0], [0, 0]), "dqr"), (lambda: REF.evaluate([[0.0, 1.0]]), "times"),
-    (lambda: Trajectory.constant(np.nan), "q"), (lambda: Trajectory.sinusoids([[1.0]], [[1.0]], [0, 1]), "offsets"),
+    (lambda: DampedModel(ARM).Y([0, 0], [0, 0], [0], [0, 0]), "dqr"),
+    (lambda: REF.evaluate([[0.0, 1.0]]), "times"),
+    (lambda: Trajectory.constant(np.nan), "q"),
+    (lambda: Trajectory.sinusoids([[1.0]], [[1.0]], [0, 1]), "offsets"),
 ])
 def test_vectors(call, match):
     with pytest.raises(ValueError, match=match):
         call()
 
 
-@pytest.mark.parametrize("call, name", [   # counts and indices: integers in their range, never bools or floats
+@pytest.mark.parametrize("call, name", [   # counts and indices: integers in range, never bools or floats
     (lambda v: ARM.position([0, 0], v), "k"), (lambda v: ARM.jacobian([0, 0], v), "k"),
-    (lambda v: planar_kinematics(v), "n"), (lambda v: planar_dynamics(v), "n"), (lambda v: damping_regressor(v), "n"),
+    (lambda v: planar_kinematics(v), "n"), (lambda v: planar_dynamics(v), "n"),
+    (lambda v: damping_regressor(v), "n"),
     (lambda v: vector_symbols("q", v), "n"), (lambda v: matrix_symbols("K", v), "rows"),
     (lambda v: matrix_symbols("K", 2, v), "cols"), (lambda v: excitation_gram(ARM, REF, 0.0, 1.0, v), "n"),
     (lambda v: simulate(ARM, CTRL, 1.0, [0, 0], reference=REF, n_out=v), "n_out"),
 ])
 @pytest.mark.parametrize("value", [True, 2.0, "2", 0, -3])
 def test_integers(call, name, value):
-    planar_kinematics(2), planar_dynamics(2)    # cached: True == 1 and 2.0 == 2 must not be served from the cache
+    planar_kinematics(2), planar_dynamics(2)    # cached: True == 1 and 2.0 == 2 must not be served from it
     with pytest.raises(ValueError, match=rf"^{name} must be an integer"):
         call(value)
 
@@ -137,10 +148,11 @@ def test_flags(call, name, value):
         call(value)
 
 
-@pytest.mark.parametrize("call, match", [   # gains and damping: n x n, finite, symmetric, positive (semi)definite
+@pytest.mark.parametrize("call, match", [   # gains, damping: n x n, finite, symmetric, positive definite
     (lambda: AdaptiveTracking(ARM, 5.0, [[10, 1], [0, 10]], 0.1), "K_D must be symmetric"),
     (lambda: AdaptiveTracking(ARM, 5.0, [[1, 2], [2, 1]], 0.1), "K_D must be positive definite"),
-    (lambda: AdaptiveTracking(ARM, -5.0, 10.0, 0.1), "Lambda"), (lambda: AdaptiveTracking(ARM, 0.0, 10.0, 0.1), "Lambda"),
+    (lambda: AdaptiveTracking(ARM, -5.0, 10.0, 0.1), "Lambda"),
+    (lambda: AdaptiveTracking(ARM, 0.0, 10.0, 0.1), "Lambda"),
     (lambda: AdaptiveTracking(ARM, 5.0, 10.0, np.ones(4)), "P as a diagonal must have length 5"),
     (lambda: AdaptiveTracking(ARM, 5.0, 10.0, [0.1, 0.1, 0.1, 0.1, np.nan]), "P must be finite"),
     (lambda: AdaptiveTracking(ARM, 5.0, 10.0, np.ones((3, 3))), "P must be 5 x 5"),
@@ -154,7 +166,8 @@ def test_matrices(call, match):
         call()
 
 
-@pytest.mark.parametrize("M, ok", [(1e-15, False), (1e-13, True), ([[1, 1], [1, 1]], False), (np.diag([1e20, 1e5]), False),
+@pytest.mark.parametrize("M, ok", [(1e-15, False), (1e-13, True), ([[1, 1], [1, 1]], False),
+                                   (np.diag([1e20, 1e5]), False),
                                    (np.diag([1e20, 1e7]), True), ([[1.0, 0.0], [0.0, -1e-15]], False)])
 def test_positive_definite_means_above_a_stated_tolerance(M, ok):
     """The message states the tolerance it enforces, which the eigenvalues it shows then break."""
@@ -168,7 +181,8 @@ def test_positive_definite_means_above_a_stated_tolerance(M, ok):
     assert eig.min() <= tol       # the eigenvalue shown breaks the rule stated
 
 
-@pytest.mark.parametrize("M, ok", [([[1, 1], [1, 1]], True), (np.zeros((2, 2)), True), ([[1, 0], [0, -1e-3]], False)])
+@pytest.mark.parametrize("M, ok", [([[1, 1], [1, 1]], True), (np.zeros((2, 2)), True),
+                                   ([[1, 0], [0, -1e-3]], False)])
 def test_semidefinite_damping_allows_roundoff_below_zero(M, ok):
     if ok:
         assert TwoLinkArm(D=M).D.shape == (2, 2)
@@ -181,11 +195,14 @@ def test_semidefinite_damping_allows_roundoff_below_zero(M, ok):
     (dict(rtol=np.nan), "rtol.*finite"), (dict(atol=np.nan), "atol.*finite"), (dict(rtol=np.inf), "rtol"),
     (dict(rtol=10.0), "rtol.*<= 0.1"), (dict(rtol=0.5), "rtol"), (dict(atol=1e3), "atol.*<= 0.1"),
     (dict(rtol=-1.0), "rtol"), (dict(rtol=0.0, atol=0.0), "rtol"), (dict(atol=0.0), "atol.*> 0"),
-    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"), (dict(atol=[1e-8] * 3), "atol.*length 9"),
-    (dict(max_step=0.0), "max_step.*positive"), (dict(max_step=-1.0), "max_step"), (dict(max_step=np.nan), "max_step"),
+    (dict(rtol=1e-20), "rtol.*>= 2.22e-14"), (dict(rtol="1e-8"), "rtol"),
+    (dict(atol=[1e-8] * 3), "atol.*length 9"),
+    (dict(max_step=0.0), "max_step.*positive"), (dict(max_step=-1.0), "max_step"),
+    (dict(max_step=np.nan), "max_step"),
     (dict(max_nfev=0), "max_nfev"), (dict(max_nfev=1.5), "max_nfev"), (dict(max_seconds=0.0), "max_seconds"),
     (dict(max_seconds="1"), "max_seconds"), (dict(n_out=1), "n_out"),
-    (dict(t_eval=[]), "t_eval"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"), (dict(t_eval=[0.0, 2.0]), "t_eval"),
+    (dict(t_eval=[]), "t_eval"), (dict(t_eval=[0.5, 0.2]), "t_eval.*increase"),
+    (dict(t_eval=[0.0, 2.0]), "t_eval"),
     (dict(t_eval=np.linspace(0, 1, 10**6 + 1)), "t_eval"), (dict(method="RK99"), "method.*odeint, RK23"),
     (dict(method=45), "method"), (dict(q0=[0, 0, 0]), "q0"), (dict(t_final=-1.0), "t_final"),
     (dict(reference=Trajectory.constant([0.0])), "reference"),
@@ -200,8 +217,10 @@ def test_simulate_arguments(kw, match, no_warnings):
 
 @pytest.mark.parametrize("times, t_final, message", [
     ([0.1, 0.4], 0.3, "but it runs from 0.1 to 0.4"), ([-1.0, 0.2], 0.3, "but it runs from -1.0 to 0.2"),
-    ([0.1, 0.1], 0.3, r"but t_eval\[1\] = 0.1 follows 0.1"), ([0.0, 0.2, 0.1], 0.3, r"but t_eval\[2\] = 0.1 follows 0.2"),
-    (np.arange(0, 0.35, 0.1), 0.3, None), ([0.0, 0.30000000001], 0.3, "but it runs from 0.0 to 0.30000000001"),
+    ([0.1, 0.1], 0.3, r"but t_eval\[1\] = 0.1 follows 0.1"),
+    ([0.0, 0.2, 0.1], 0.3, r"but t_eval\[2\] = 0.1 follows 0.2"),
+    (np.arange(0, 0.35, 0.1), 0.3, None),
+    ([0.0, 0.30000000001], 0.3, "but it runs from 0.0 to 0.30000000001"),
 ])
 def test_time_grids_say_which_time_breaks_the_rule(times, t_final, message):
     """A last time a few ulp above t_final (np.arange's rounding) is read as t_final; a message never
@@ -210,7 +229,8 @@ def test_time_grids_say_which_time_breaks_the_rule(times, t_final, message):
         grid = time_grid("t_eval", times, t_final, 10)
         assert grid[-1] == t_final and grid.shape == (4,)
         return
-    with pytest.raises(ValueError, match=r"^t_eval must increase strictly within \[0, t_final = 0.3\], " + message):
+    rule = r"^t_eval must increase strictly within \[0, t_final = 0.3\], "
+    with pytest.raises(ValueError, match=rule + message):
         time_grid("t_eval", times, t_final, 10)
 
 
@@ -235,10 +255,13 @@ def _custom(t, q, dq, z, ref):      # a student's law that needs ref but does no
     (ARM, CTRL, {}, "AdaptiveTracking tracks a reference: pass reference="),
     (ARM, AdaptivePD(ARM, 5.0, 50.0, 10.0, 0.1), {}, "AdaptivePD tracks a reference: pass reference="),
     (ARM, _custom, {}, "fails with reference=None .* Pass reference="),
-    (PlanarArm([1, 1, 1], [1, 1, 1], [0.5] * 3, [0.1] * 3), CTRL, dict(reference=Trajectory.constant([0, 0, 0])),
+    (PlanarArm([1, 1, 1], [1, 1, 1], [0.5] * 3, [0.1] * 3), CTRL,
+     dict(reference=Trajectory.constant([0, 0, 0])),
      r"built for 2 joints \(controller.n\), the plant has 3"),
-    (Pendulum(1.0, 0.1, 1.0), CTRL, dict(reference=Trajectory.constant([0.0])), "built for 2 joints .* plant has 1"),
-    (object(), CTRL, {}, "plant must provide n"), (ARM, "AdaptiveTracking", {}, "controller must be callable"),
+    (Pendulum(1.0, 0.1, 1.0), CTRL, dict(reference=Trajectory.constant([0.0])),
+     "built for 2 joints .* plant has 1"),
+    (object(), CTRL, {}, "plant must provide n"),
+    (ARM, "AdaptiveTracking", {}, "controller must be callable"),
     (ARM, CTRL, dict(reference=lambda t: (np.zeros(2),) * 3), "reference must be callable .* evaluate"),
 ])
 def test_the_pieces(plant, controller, kw, match):
@@ -256,19 +279,23 @@ class _Cut:   # a controller whose adaptation law returns one derivative too few
 
 
 @pytest.mark.parametrize("controller, kw, match", [   # what the pieces return at t = 0: shape, real, finite
-    (lambda t, q, dq, z, r: (1.0, z), {}, r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
+    (lambda t, q, dq, z, r: (1.0, z), {},
+     r"tau must have shape \(2,\) \(one torque per joint of the plant\), got a scalar"),
     (lambda t, q, dq, z, r: np.ones(2), {}, r"must return a pair \(tau, dz\), got an array of shape \(2,\)"),
     (lambda t, q, dq, z, r: (np.ones(3), z), {}, r"tau must have shape \(2,\).*got shape \(3,\)"),
     (lambda t, q, dq, z, r: (np.ones((2, 1)), z), {}, r"tau must have shape \(2,\).*got shape \(2, 1\)"),
-    (lambda t, q, dq, z, r: (np.ones(2), np.ones(3)), {}, r"dz must have shape \(0,\) \(like controller.z0\)"),
+    (lambda t, q, dq, z, r: (np.ones(2), np.ones(3)), {},
+     r"dz must have shape \(0,\) \(like controller.z0\)"),
     (lambda t, q, dq, z, r: (np.ones(2),), {}, "must return a pair"),
     (lambda t, q, dq, z, r: (np.ones(2), z, 0), {}, "must return a pair"),
     (lambda t, q, dq, z, r: ([np.nan, 0.0], z), {}, "tau must be finite"),
     (lambda t, q, dq, z, r: (["1", "2"], z), {}, "tau must be a real number"),
     (lambda t, q, dq, z, r: ([1j, 0.0], z), {}, "tau must be a real number"),
     (_Cut(), dict(reference=REF), r"dz must have shape \(5,\) \(like controller.z0\), got shape \(4"),
-    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: np.ones(3)), r"disturbance must have shape \(2,\).*\(3,\)"),
-    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: 0.5), r"disturbance must have shape \(2,\).*got a scalar"),
+    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: np.ones(3)),
+     r"disturbance must have shape \(2,\).*\(3,\)"),
+    (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: 0.5),
+     r"disturbance must have shape \(2,\).*got a scalar"),
     (CTRL, dict(reference=REF, disturbance=lambda t, q, dq: None), "disturbance must be a real number"),
     (CTRL, dict(reference=REF, disturbance=np.ones(2)), "disturbance must be callable"),
 ])
@@ -287,13 +314,15 @@ def test_what_the_pieces_return(controller, kw, match):
     (sp.Abs(sp.Symbol("t") - 1), "uses Abs;"), (sp.Heaviside(sp.Symbol("t") - 1), "uses Heaviside;"),
     (sp.floor(sp.Symbol("t")), "uses floor;"), ("sign(t)", "uses sign;"), ("Max(t, 1)", "uses Max;"),
     (sp.Piecewise((1, sp.Symbol("t") > 1), (0, True)), "uses .*Piecewise"), ("oo * t", "uses Infinity"),
-    (sp.Integral(sp.Symbol("t"), sp.Symbol("t")), "uses Integral"), ("Derivative(exp(t), t)", "uses Derivative"),
+    (sp.Integral(sp.Symbol("t"), sp.Symbol("t")), "uses Integral"),
+    ("Derivative(exp(t), t)", "uses Derivative"),
 ])
 def test_trajectory_expressions(exprs, match):
     with pytest.raises(ValueError, match=match) as info:
         Trajectory(exprs)
     if "uses" in match:
-        assert "only the functions exp, log, sin, cos, tan, sinh, cosh, tanh, asin, acos, atan, asinh" in str(info.value)
+        listed = "only the functions exp, log, sin, cos, tan, sinh, cosh, tanh, asin, acos, atan, asinh"
+        assert listed in str(info.value)
 
 
 @pytest.mark.parametrize("exprs", ["t**2", [sp.Symbol("t") ** 2], [sp.Symbol("t", positive=True) ** 2],
@@ -328,7 +357,8 @@ def test_trajectory_values_that_are_not_finite_are_an_error(expr, time, no_warni
 
 
 @pytest.mark.parametrize("time, match", [(np.nan, "t must be finite"), (np.inf, "t must be finite"),
-                                         ([0.0, 1.0], "t must be a single real number"), ("0", "t must be a real")])
+                                         ([0.0, 1.0], "t must be a single real number"),
+                                         ("0", "t must be a real")])
 def test_a_trajectory_is_called_at_one_finite_time(time, match):
     with pytest.raises(ValueError, match=match):
         REF(time)
@@ -396,22 +426,26 @@ class _DraftSign(AdaptiveTracking):   # the P2 draft's sign error: an unstable f
 
 
 PEND = Pendulum(1.0, 0.5, 3.0)
-FAILURES = {   # name: (simulate's arguments, keywords, reason, t_reached in [earliest, latest), words it says)
-    "escape": ((ARM, lambda t, q, dq, z, r: (50.0 * dq * np.abs(dq), z), 10.0, [0.0, 0.0], [1.0, 1.0]), {}, None,
-               (0.0, 10.0), ["{t}", "of 10 s"]),
+FAILURES = {   # name: (simulate's arguments, keywords, reason, t_reached in [earliest, latest), words)
+    "escape": ((ARM, lambda t, q, dq, z, r: (50.0 * dq * np.abs(dq), z), 10.0, [0.0, 0.0], [1.0, 1.0]), {},
+               None, (0.0, 10.0), ["{t}", "of 10 s"]),
     **{f"nan-{piece}-{method}": ((ARM, NanFrom(CTRL, 0.5) if piece == "controller" else CTRL, 10.0, [0, 0]),
                                  dict(reference=REF, method=method, **({} if piece == "controller" else dict(
                                      disturbance=NanFrom(lambda t, q, dq: np.zeros(2), 0.5)))),
-                                 "non-finite", (0.4, 0.5), ["stopped at t = {t} s of 10 s", f"the {piece} returned", "nan"])
+                                 "non-finite", (0.4, 0.5),
+                                 ["stopped at t = {t} s of 10 s", f"the {piece} returned", "nan"])
        for piece in ("controller", "disturbance") for method in ("odeint", "RK45", "BDF")},
-    "zero-division": ((ARM, _divides, 1.0, [0, 0]), {}, "non-finite", (0.3, 0.35), ["raised ZeroDivisionError"]),
+    "zero-division": ((ARM, _divides, 1.0, [0, 0]), {}, "non-finite", (0.3, 0.35),
+                      ["raised ZeroDivisionError"]),
     "blow-up": ((ARM, _DraftSign(ARM, 5.0, 10.0, 0.1), 2.0, [0, 0]), dict(reference=REF, n_out=21), "blow-up",
                 (1.0, 2.0), ["the state blew up: |q| = ", "at t = {t} s"]),
-    "stiff-stall": ((ARM, CTRL, 1.0, [0, 0]), dict(reference=REF, n_out=2, max_step=1e-6), "solver", (0.01, 0.2),
-                    ["more than 50000 steps"]),
-    "work-cap": ((ARM, CTRL, 8.0, [0, 0]), dict(reference=REF, max_nfev=500), "max_nfev", (0.0, 8.0), ["max_nfev"]),
+    "stiff-stall": ((ARM, CTRL, 1.0, [0, 0]), dict(reference=REF, n_out=2, max_step=1e-6), "solver",
+                    (0.01, 0.2), ["more than 50000 steps"]),
+    "work-cap": ((ARM, CTRL, 8.0, [0, 0]), dict(reference=REF, max_nfev=500), "max_nfev", (0.0, 8.0),
+                 ["max_nfev"]),
     "work-cap-stiff": ((ARM, AdaptiveTracking(ARM, 5.0, 1e9, 0.1), 8.0, [0, 0]),
-                       dict(reference=REF, method="RK45", max_nfev=20_000), "max_nfev", (0.0, 1.0), ["max_nfev", "RK45"]),
+                       dict(reference=REF, method="RK45", max_nfev=20_000), "max_nfev", (0.0, 1.0),
+                       ["max_nfev", "RK45"]),
     "work-cap-projection": ((PEND, AdaptiveTracking(PEND, 1.0, 1e6, [5.0, 5.0, 20.0], a_hat0=[1.0] * 3,
                                                     bounds=([0.0, 0.0, 1.0], None)), 8.0, [0.0]),
                             dict(reference=Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]]), method="DOP853",
@@ -419,7 +453,8 @@ FAILURES = {   # name: (simulate's arguments, keywords, reason, t_reached in [ea
     "escape-capped": ((ARM, lambda t, q, dq, z, r: (200.0 * q, z), 10.0, [0.1, 0.0]), dict(max_nfev=20_000),
                       "blow-up", (0.0, 10.0), ["the state blew up", "max_nfev"]),
     "wall-time": ((ARM, AdaptiveTracking(ARM, 5.0, 1e9, 0.1), 8.0, [0, 0]),
-                  dict(reference=REF, method="RK45", max_seconds=1e-9), "max_seconds", (0.0, 8.0), ["max_seconds"]),
+                  dict(reference=REF, method="RK45", max_seconds=1e-9), "max_seconds", (0.0, 8.0),
+                  ["max_seconds"]),
 }
 
 
@@ -452,7 +487,8 @@ def test_a_pieces_own_error_passes_through_with_the_time():
     (lambda: matrix_symbols("K", 2, 3, symmetric=True), "square"), (lambda: matrix_symbols("", 2), "name"),
     (lambda: vector_symbols(3, 2), "name"), (lambda: DampedModel(ARM, "full"), "kind must be one of"),
     (lambda: DampedModel(object()), "base must provide"),
-    (lambda: excitation_gram(ARM, REF, 2.0, 1.0), "t1 must be greater"), (lambda: excitation_gram("arm", REF, 0, 1), "model must provide regressor"),
+    (lambda: excitation_gram(ARM, REF, 2.0, 1.0), "t1 must be greater"),
+    (lambda: excitation_gram("arm", REF, 0, 1), "model must provide regressor"),
     (lambda: excitation_gram(ARM, [0.0], 0, 1), "and trajectory evaluate"),
     (lambda: excitation_gram(ARM, REF, 0, np.nan), "t1 must be finite"),
     *[(lambda kind=kind: damping_regressor(2, kind), "kind must be one of")   # unhashable: before the cache

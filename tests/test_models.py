@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armlib import AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, Trajectory, TwoLinkArm, simulate
+from armlib import (AdaptivePD, AdaptiveTracking, DampedModel, Pendulum, PlanarArm, Trajectory, TwoLinkArm,
+                    simulate)
 from armlib.models.arm import _specialised
 from armlib.models.symbolic import matrix_symbols, planar_dynamics, planar_kinematics, vector_symbols
 
@@ -215,7 +216,8 @@ def test_the_cached_derivations_cannot_be_changed():
 
 
 VALUES = {   # a value, and one field with another admissible setting
-    "planar": (lambda: PlanarArm([1.0, 0.8, 0.6], [2, 1.5, 1], [0.5, 0.4, 0.3], [0.2, 0.1, 0.05]), "gravity", 0.0),
+    "planar": (lambda: PlanarArm([1.0, 0.8, 0.6], [2, 1.5, 1], [0.5, 0.4, 0.3], [0.2, 0.1, 0.05]),
+               "gravity", 0.0),
     "two-link": (lambda: TwoLinkArm(m1=1.3, D=[[0.3, 0.05], [0.05, 0.2]]), "gravity", 0.0),
     "two-link-D": (lambda: TwoLinkArm(), "D", [[0.4, 0.1], [0.1, 0.3]]),
     "pendulum": (lambda: Pendulum(J=1.0, b=0.2, mgl=3.0), "mgl", 1.0),
@@ -230,8 +232,8 @@ def test_a_value_cannot_change_and_says_how_to_make_a_new_one(case):
     x = make()
     derived = [a for a in ("a", "n", "q_d", "l", "D") if hasattr(x, a) and a != name]
     for attr in (name, *derived, "anything_new"):
-        with pytest.raises(dataclasses.FrozenInstanceError, match=rf"{type(x).__name__} is immutable, so {attr} "
-                                                                   r"cannot change: .*dataclasses\.replace"):
+        rule = rf"{type(x).__name__} is immutable, so {attr} cannot change: .*dataclasses\.replace"
+        with pytest.raises(dataclasses.FrozenInstanceError, match=rule):
             setattr(x, attr, other)
     with pytest.raises(AttributeError):
         delattr(x, name)
@@ -287,8 +289,8 @@ def test_unpickled_pieces_simulate_to_the_same_bits():
     model = DampedModel(arm)
     arm2, ref2, model2 = pickle.loads(pickle.dumps((arm, ref, model)))
     for fused in (True, False):
-        runs = [simulate(a, AdaptivePD(m, 5.0, 50.0, 10.0, 0.1), 1.0, [0, 0], reference=r, n_out=11, fused=fused)
-                for a, m, r in ((arm, model, ref), (arm2, model2, ref2))]
+        runs = [simulate(a, AdaptivePD(m, 5.0, 50.0, 10.0, 0.1), 1.0, [0, 0], reference=r, n_out=11,
+                         fused=fused) for a, m, r in ((arm, model, ref), (arm2, model2, ref2))]
         assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].a_hat, runs[1].a_hat)
     pend = Pendulum(J=1.0, b=0.2, mgl=3.0)
     sines = Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
@@ -323,7 +325,8 @@ def test_a_subclass_of_a_value_still_works(cls):
     heavier = dataclasses.replace(arm, m2=2.0)
     assert type(heavier) is cls and heavier.m2 == 2.0 and heavier.a[2] == 2 * arm.a[2]
     again = pickle.loads(pickle.dumps(heavier))
-    assert type(again) is cls and np.array_equal(again.forward(q, dq, np.zeros(2)), heavier.forward(q, dq, np.zeros(2)))
+    assert type(again) is cls
+    assert np.array_equal(again.forward(q, dq, np.zeros(2)), heavier.forward(q, dq, np.zeros(2)))
     push = lambda t, q, dq, z, ref: (np.array([0.0, 30.0]) - 5 * dq, z)  # noqa: E731
     free, limited = (simulate(a, push, 3.0, [0.0, 2.0], fused=False, n_out=301) for a in (TwoLinkArm(), arm))
     assert limited.q[:, 1].max() < free.q[:, 1].max() - 0.1

@@ -214,7 +214,7 @@ class TwoLinkArm(PlanarArm, _Regressor):
     Raises
     ------
     ValueError
-        If a parameter breaks the rules of PlanarArm; the message names it.
+        If a parameter breaks the rules of PlanarArm.
 
     Examples
     --------

@@ -35,7 +35,7 @@ def damping_regressor(n: int, kind: str = "symmetric"):
     Returns
     -------
     Y_D, d, D, dqr : sympy.ImmutableMatrix
-        n x p, p x 1, n x n and n x 1.
+        n x p, p x 1, n x n, n x 1.
 
     Raises
     ------
@@ -69,7 +69,8 @@ def _damping_regressor(n: int, kind: str):
 
 @value
 class DampedModel(_Regressor):
-    """``base``'s regressor extended by the damping columns, Y = [Y_base, Y_D(q'_r)] (eq:p3-regressor).
+    """``base``'s regressor extended by the damping columns, Y = [Y_base, Y_D(q'_r)] (eq:p3-regressor),
+    with ``n`` the base's, ``n_params`` the base's plus the p damping parameters; an immutable value.
 
     Parameters
     ----------
@@ -77,13 +78,6 @@ class DampedModel(_Regressor):
         Provides ``n``, ``n_params``, ``a`` and ``regressor(q, dq, dqr, ddqr)``, e.g. a TwoLinkArm.
     kind : {"symmetric", "diagonal"}
         The damping matrices it represents, as for damping_regressor.
-
-    Attributes
-    ----------
-    n, n_params : int
-        The base's n; its n_params plus the p damping parameters.
-    a : ndarray
-        ``parameters()``, with the damping of ``base.D``.
 
     Raises
     ------
@@ -123,6 +117,7 @@ class DampedModel(_Regressor):
 
     @property
     def a(self) -> np.ndarray:
+        """``parameters()``: [base.a, d] with the damping of ``base.D``."""
         return self.parameters()
 
     def regressor(self, q, dq, dqr, ddqr) -> np.ndarray:

@@ -58,7 +58,6 @@ class Trajectory:
     ----------
     n : int
     q_d, dq_d, ddq_d : sympy.ImmutableMatrix
-        n x 1.
 
     Raises
     ------
