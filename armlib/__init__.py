@@ -11,7 +11,7 @@ from .laws import (AdaptivePD, AdaptiveTracking, TwoSpringImpedance, derivative_
 from .models import DampedModel, Pendulum, PlanarArm, Trajectory, TwoLinkArm, damping_regressor, symbolic
 from .models.symbolic import (matrix_symbols, pendulum_regressor, planar_dynamics, planar_kinematics,
                               two_link_parameters, two_link_regressor, vector_symbols)
-from .notebook import GainPanel, glue_num, log_slider, slider, steady_ylim
+from .notebook import GainPanel, glue_num, log_slider, slider
 from .sim import Sensor, SimResult, SimulationError, simulate
 
 __all__ = [
@@ -21,5 +21,5 @@ __all__ = [
     "AdaptiveTracking", "AdaptivePD", "TwoSpringImpedance", "self_motion_direction", "two_spring_law",
     "project", "excitation_gram", "max_increase", "derivative_mismatch",
     "simulate", "SimResult", "SimulationError", "Sensor",
-    "GainPanel", "slider", "log_slider", "steady_ylim", "glue_num",
+    "GainPanel", "slider", "log_slider", "glue_num",
 ]

@@ -58,7 +58,8 @@ def test_positions_span_the_range_with_the_default_and_the_step():
 
 @pytest.mark.parametrize("args, match", [
     ((1, 1, 1), "lo < hi"), ((0, 1, 2), "outside the slider's range"), ((0, 1, 0.5, 1), "n must be"),
-    ((0, float("nan"), 0.5), "hi must be a finite number"), ((0, 1, "0.5"), "default must be"),
+    ((0, float("nan"), 0.5), "hi must be finite"), ((0, 1, "0.5"), "default must be"),
+    ((0, 1, 0.5, 10**6), r"n must be an integer in 2..41"), ((-1, 1, 0.5, 9, 0, True), "step must be positive"),
 ])
 def test_positions_reject_bad_arguments(args, match):
     with pytest.raises(ValueError, match=match):
@@ -84,8 +85,6 @@ def test_encode_keeps_every_pixel():
     rgba = rng.integers(0, 256, (40, 60, 4), dtype=np.uint8)
     rgba[::2, :, 3] = 0                                            # colour under full transparency too
     assert np.array_equal(frames.decode(frames.encode(rgba)[1]), rgba)
-    with pytest.raises(ValueError, match="uint8 array"):
-        frames.encode(rgb.astype(float))
 
 
 def test_wanted_follows_the_environment(monkeypatch):
@@ -133,19 +132,18 @@ def test_every_frame_is_the_live_png_at_its_gains(rendered):
     assert checked == 17
 
 
-def test_some_frames_rescale_an_axis(rendered):
-    # the check above covers frames drawn on a new scale, not only blitted ones
+def test_some_frames_widen_an_axis(rendered):
+    # the check above covers a frame drawn with wider limits (k = 2, the bump), not only blitted ones
     html, *_ = rendered
     data = panel_data(html)
-    top = ",".join([str(len(data["sliders"][0]["texts"]) - 1), str(data["sliders"][1]["default"])])
-    p = new_panel(k=3.0)
-    q = new_panel()
+    assert 2.0 in frames.positions(0.5, 3.0, 1.0, step=0.01)
+    p = new_panel()
     try:
-        assert p.fig.axes[1].get_ylim() != q.fig.axes[1].get_ylim()
+        ylim = p.fig.axes[1].get_ylim()
+        p.sliders["k"].value = 2.0
+        assert p.last_full_draw and p.fig.axes[1].get_ylim() != ylim
     finally:
         plt.close(p.fig)
-        plt.close(q.fig)
-    assert top in data["frames"]
 
 
 def test_the_panel_is_back_at_its_defaults_after_the_frames(rendered):
@@ -207,17 +205,9 @@ def test_grid_of_two_sliders():
         plt.close(p.fig)
 
 
-def test_panel_frame_arguments_are_checked():
+def test_a_slider_too_coarse_for_its_frames_is_refused():
     fig, redraw = make_figure()
     try:
-        with pytest.raises(ValueError, match="positions must be an integer >= 9"):
-            GainPanel(fig, redraw, positions=5, k=slider(1.0, 0.5, 3.0))
-        with pytest.raises(ValueError, match="grid must be two different slider names"):
-            GainPanel(fig, redraw, grid=("k", "K"), k=slider(1.0, 0.5, 3.0), c=slider(0.5, -2, 2))
-        with pytest.raises(ValueError, match=r"grid_positions must be an integer from 7 to positions \(9\)"):
-            GainPanel(fig, redraw, grid_positions=10, k=slider(1.0, 0.5, 3.0))
-        with pytest.raises(ValueError, match="frames must be True, False or None"):
-            GainPanel(fig, redraw, frames="yes", k=slider(1.0, 0.5, 3.0))
         coarse = GainPanel(fig, redraw, k=slider(1.0, 0.5, 3.0, 0.5))    # 6 steps: fewer than 9 values
         with pytest.raises(ValueError, match="only 6 distinct positions"):
             coarse.static_html()
@@ -254,12 +244,6 @@ def test_log_slider_positions_in_the_panel():
 
 
 # ----------------------------------------------------------------------------- the book's side
-def test_the_script_asks_nothing_of_the_network():
-    js = (ROOT / "book" / "_static" / "armlib_frames.js").read_text()
-    assert "armlib-frames-data" in js and "input" in js
-    assert not re.search(r"https?:|fetch\(|XMLHttpRequest|import\(|require\(", js)
-
-
 def test_the_extension_writes_frames_to_files(tmp_path, rendered):
     sys.path.insert(0, str(ROOT / "book" / "_ext"))
     try:

@@ -1,4 +1,4 @@
-"""``python -m tools.bench``: armlib's closed loop against the straightforward one.
+"""``python tools/bench.py``: armlib's closed loop against the straightforward one.
 
 Case "p2-10s": the Problem 2 loop (reference plant, theta_d1 = 2(1 - e^-t),
 theta_d2 = 3(1 - e^-2t), a^(0) = 0, q(0) = q'(0) = 0, Lambda = 5 I, K_D = 10 I,
@@ -8,35 +8,22 @@ RK45 at rtol 1e-6, with the sign of q~ correct. Both run in this process,
 alternately, several times; medians are reported. ``max_abs_diff_rad`` is
 armlib's q(t) against a tight solution (DOP853, rtol 1e-11) of the same loop.
 
-Cases "slider-pN" and "slider-pN-full": each chapter's gain-slider panel
+Cases "slider-pN-ends" and "slider-pN-middle": each chapter's gain-slider panel
 (the cell tagged "slider-panel", whose last expression is the ``GainPanel``
-named ``panel``). The chapter is executed with nbclient up to that cell, in a
-kernel with no browser attached (and without ``ARMLIB_FRAMES``: the live
-panel only); then, in that kernel, the panel's first slider is moved 10 times
-the way ArrowRight moves it (one step each), and the time from setting the
-value to the new PNG in the panel's image is taken (``GainPanel.time_moves``).
-"slider-pN" makes these moves as a reader does: most are blitted, and
-``full_draws`` counts those that had to draw the figure's axes again (an axis
-changed its limits). "slider-pN-full" makes the same moves with the panel's
-kept pictures forgotten before each (``full_draw=True``), so that every move
-draws the whole figure, as a move that rescales an axis does. The texts
-drawn before at the same place, and the legends, are pasted from the
-canvas's stores; so are the tick labels, which here do not move: in a real
-rescale, the new tick labels of the rescaled axes are drawn afresh. Its
-``fresh_texts_ms`` bounds that: the median of the same moves with every text
-laid out and rendered afresh (``fresh_texts=True``), as if every tick label
-of every axis had moved. Each case's moves are timed as if first: each
-``time_moves`` puts the store of texts back as it found it, so that a title
-drawn in one case is new to the next. ``median_ms`` is the median;
-``redraw_ms`` (simulation and artist updates) and ``png_ms`` (figure to PNG,
-at the panel's pixel density) split it, ``cpu_ms`` is the kernel's CPU time
-per move (what the wall time would be on an otherwise idle machine).
-Target: ``median_ms`` <= 100 in both cases.
+named ``panel``), live only (no ``ARMLIB_FRAMES``), in a kernel that ran the
+chapter up to that cell with nbclient. Every slider in turn goes to its
+minimum, a quarter of its range, its maximum, three quarters, and back to its
+default; each move is timed from setting the value to the new PNG in the
+panel's image. "ends" are the moves to a minimum or maximum, "middle" the
+others. ``median_ms`` is the median wall time, ``cpu_ms`` the kernel's CPU time
+(what the wall time would be on an idle machine), ``redraw_ms`` and ``png_ms``
+split it; ``blitted`` and ``full_draws`` count the moves that drew only what
+changes and those that drew the whole figure; ``png_bytes`` is the median
+picture sent per move. Target: ``median_ms`` <= 100 with every move blitted.
+``--notebooks DIR`` takes the chapters (and the armlib) of another tree.
 
 Case "p4-projection-30s": Problem 4's projected transient through ``simulate``,
-whose switching is located as events (:mod:`armlib.sim.events`), against the same
-fused right-hand side integrated straight through the switching (see
-:func:`p4_case`).
+whose switching is located as events (:mod:`armlib.sim.events`).
 
 Prints one JSON line per case.
 """
@@ -155,96 +142,96 @@ def p2_case() -> dict:
 
 
 # ----------------------------------------------------------------------------
-# Problem 4: the projection's switching located as events, against integrating through it
+# Problem 4: the projection's switching located as events
 def p4_case(rtol: float = 1e-8) -> dict:
     """Case "p4-projection-30s": the chapter's transient (J = 1, b = 0.2, mgl = 3,
     q_d = sin t + 0.5 sin 2.3t, a^(0) = (0, 0, 8), bounds (0, 0, 1), 30 s, 3001
-    points, DOP853 at rtol 1e-8). ``events_ms`` is ``simulate`` (armlib.sim.events);
-    ``inline_ms`` integrates the same fused, projected right-hand side straight
-    through the switching with ``solve_ivp``, as simulate did before. Both report
-    nfev and how far the returned estimate leaves the set."""
+    points, DOP853 at rtol 1e-8) through ``simulate``, with its nfev and how far
+    the returned estimate leaves the set (0: not at all)."""
     from armlib import AdaptiveTracking, Pendulum, Trajectory, simulate
-    from armlib.sim import fused as fast
-    from armlib.laws.projection import _excursion
 
     pend, ref = Pendulum(J=1.0, b=0.2, mgl=3.0), Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
     lower = np.array([0.0, 0.0, 1.0])
     ctrl = AdaptiveTracking(pend, Lambda=1.0, K_D=2.0, P=np.diag([5.0, 5.0, 20.0]),
                             a_hat0=[0.0, 0.0, 8.0], bounds=(lower, None))
     t_eval = np.linspace(0.0, 30.0, 3001)
-    x0 = np.concatenate(([0.0, 0.0], ctrl.z0))
-    opts = {"method": "DOP853", "rtol": rtol, "atol": rtol / 100}
 
     def events_run():
-        res = simulate(pend, ctrl, 30.0, [0.0], reference=ref, t_eval=t_eval, **opts)
-        return res.a_hat, res.nfev
-
-    def inline_run():
-        loop = fast.compile_closed_loop(pend, ctrl, ref)
-        sol = solve_ivp(loop.rhs, (0.0, 30.0), x0, t_eval=t_eval, **opts)
-        return sol.y[2:].T, sol.nfev
+        return simulate(pend, ctrl, 30.0, [0.0], reference=ref, t_eval=t_eval, method="DOP853",
+                        rtol=rtol, atol=rtol / 100)
 
     events_run()  # the fused code is generated once
-    ev_ms, in_ms = [], []
+    ms = []
     for _ in range(REPEATS):
-        dt, (a_ev, n_ev) = _timed(events_run)
-        ev_ms.append(dt)
-        dt, (a_in, n_in) = _timed(inline_run)
-        in_ms.append(dt)
-    e, i = statistics.median(ev_ms), statistics.median(in_ms)
-    worst = (lambda a: max(_excursion(row, lower, None) for row in a))
-    return {"case": "p4-projection-30s", "events_ms": round(e, 2), "inline_ms": round(i, 2),
-            "events_over_inline": round(e / i, 2), "events_nfev": int(n_ev), "inline_nfev": int(n_in),
-            "events_excursion": worst(a_ev), "inline_excursion": worst(a_in)}
+        dt, res = _timed(events_run)
+        ms.append(dt)
+    return {"case": "p4-projection-30s", "events_ms": round(statistics.median(ms), 2), "events_nfev": int(res.nfev),
+            "events_excursion": float(max(0.0, np.max(lower - res.a_hat)))}
 
 
 # ----------------------------------------------------------------------------
 # slider latency, per chapter
 NOTEBOOKS = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
-SLIDER_MOVES, SLIDER_TARGET_MS = 10, 100.0
+SLIDER_TARGET_MS = 100.0
 
-# runs in the chapter's kernel once the panel cell has run; prints one JSON object
+# runs in the chapter's kernel once the panel cell has run: every slider to its ends and in between
+# (a quarter and three quarters of its range, snapped to its step, then back to its default), the
+# others where they are; prints one JSON line per kind of position
 _SLIDER_PROBE = """
-def _armlib_slider_probe(panel, moves):
-    import json
-    name = next(iter(panel.sliders))
-    keep = ("median_ms", "redraw_ms", "png_ms", "cpu_ms", "max_ms", "full_draws", "moves")
-    arrows = panel.arrow_moves(name, moves)
-    fresh = panel.time_moves(arrows, full_draw=True, fresh_texts=True)
-    for suffix, full in (("", False), ("-full", True)):
-        res = panel.time_moves(arrows, full_draw=full)
-        more = {"fresh_texts_ms": fresh["median_ms"]} if full else {}
-        print(json.dumps({"suffix": suffix, "slider": name, "density": panel.density,
-                          **{key: res[key] for key in keep}, **more,
-                          "errors": len(res["errors"]) + (len(fresh["errors"]) if full else 0)}))
-_armlib_slider_probe(panel, %d)
+def _armlib_slider_probe(panel):
+    import json, math, statistics, time
+    import ipywidgets
+    rows = []
+    for name, s in panel.sliders.items():
+        log = isinstance(s, ipywidgets.FloatLogSlider)
+        at = lambda f: s.min + round(f * (s.max - s.min) / s.step) * s.step
+        moves = [("ends", s.min), ("middle", at(0.25)), ("ends", s.max), ("middle", at(0.75))]
+        moves = [(kind, 10 ** x if log else x) for kind, x in moves] + [("middle", s.value)]
+        for kind, v in moves:
+            if v == s.value:
+                continue
+            t0, c0 = time.perf_counter(), time.process_time()
+            s.value = v
+            rows.append(dict(kind=kind, ms=(time.perf_counter() - t0) * 1e3,
+                             cpu_ms=(time.process_time() - c0) * 1e3, redraw_ms=panel.last_redraw_ms,
+                             png_ms=panel.last_png_ms, full=bool(panel.last_full_draw),
+                             png_bytes=len(panel.image.value), error=bool(panel.status.value)))
+    for kind in ("ends", "middle"):
+        sel = [r for r in rows if r["kind"] == kind]
+        med = lambda key: round(statistics.median(r[key] for r in sel), 1)
+        print(json.dumps({"positions": kind, "moves": len(sel), "median_ms": med("ms"),
+                          "cpu_ms": med("cpu_ms"), "redraw_ms": med("redraw_ms"), "png_ms": med("png_ms"),
+                          "max_ms": round(max(r["ms"] for r in sel), 1),
+                          "blitted": sum(not r["full"] for r in sel), "full_draws": sum(r["full"] for r in sel),
+                          "png_bytes": int(statistics.median(r["png_bytes"] for r in sel)),
+                          "errors": sum(r["error"] for r in sel)}))
+_armlib_slider_probe(panel)
 """
 
 
-def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> list[dict]:
-    """The chapter's two cases, "slider-pN" (as a reader moves) and "slider-pN-full" (whole-figure draws)."""
+def slider_case(path: pathlib.Path) -> list[dict]:
+    """The chapter's cases "slider-pN-ends" and "slider-pN-middle": its panel (the cell tagged
+    "slider-panel", whose last expression is ``panel``), live only (no ``ARMLIB_FRAMES``), in a kernel
+    that ran the chapter up to that cell, each move timed from setting the value to the new PNG."""
     import nbformat
     from nbclient import NotebookClient
 
-    from armlib.notebook.frames import ENV
-
-    case = {"case": "slider-" + path.name.split("_", 1)[0]}
+    case = "slider-" + path.name.split("_", 1)[0]
     nb = nbformat.read(path, as_version=4)
     idx = [i for i, c in enumerate(nb.cells) if "slider-panel" in c.get("metadata", {}).get("tags", [])]
     if not idx:
-        return [{**case, "median_ms": None, "error": "no cell tagged slider-panel"}]
-    os.environ.pop(ENV, None)   # the live panel only: no precomputed frames in the bench's kernel
+        return [{"case": case, "median_ms": None, "error": "no cell tagged slider-panel"}]
+    os.environ.pop("ARMLIB_FRAMES", None)
     client = NotebookClient(nb, kernel_name="python3", timeout=600,
                             resources={"metadata": {"path": str(path.parent)}})
     root = str(path.resolve().parents[1])  # the kernel imports this armlib, as `make` arranges
-    if root not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
-        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
+    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)
     t0 = time.perf_counter()
     with client.setup_kernel():
         for i, cell in enumerate(nb.cells[: idx[-1] + 1]):
             if cell.cell_type == "code":
                 client.execute_cell(cell, i)
-        probe = nbformat.v4.new_code_cell(_SLIDER_PROBE % moves)
+        probe = nbformat.v4.new_code_cell(_SLIDER_PROBE)
         nb.cells.append(probe)
         client.execute_cell(probe, len(nb.cells) - 1)
     run_s = time.perf_counter() - t0
@@ -252,15 +239,15 @@ def slider_case(path: pathlib.Path, moves: int = SLIDER_MOVES) -> list[dict]:
     out = []
     for line in text.strip().splitlines()[-2:]:
         res = json.loads(line)
-        res = {k: round(v, 1) if isinstance(v, float) else v for k, v in res.items()}
-        out.append({"case": case["case"] + res.pop("suffix"), **res,
-                    "meets_target": res["median_ms"] <= SLIDER_TARGET_MS, "notebook_run_s": round(run_s, 1)})
+        out.append({"case": f"{case}-{res.pop('positions')}", **res,
+                    "meets_target": res["median_ms"] <= SLIDER_TARGET_MS and res["full_draws"] == 0,
+                    "notebook_run_s": round(run_s, 1)})
     return out
 
 
-def slider_cases() -> list[dict]:
+def slider_cases(notebooks: pathlib.Path = NOTEBOOKS) -> list[dict]:
     out = []
-    for path in sorted(NOTEBOOKS.glob("p[0-9]*_*.ipynb")):
+    for path in sorted(notebooks.glob("p[0-9]*_*.ipynb")):
         try:
             rows = slider_case(path)
         except Exception as exc:  # a chapter that does not run is reported, not fatal to the bench
@@ -279,7 +266,9 @@ def main(argv=None) -> int:
         print(json.dumps(p2_case()), flush=True)
         print(json.dumps(p4_case()), flush=True)
     if "--no-sliders" not in argv:
-        slider_cases()
+        # --notebooks DIR: another tree's chapters (and its armlib), e.g. to compare with main
+        where = argv[argv.index("--notebooks") + 1] if "--notebooks" in argv else NOTEBOOKS
+        slider_cases(pathlib.Path(where))
     return 0
 
 

@@ -1,24 +1,11 @@
 """Precomputed slider frames: the gain-slider panel of the static book.
 
-A live ``GainPanel`` needs a kernel. For the rendered book it renders, with
-its own ``redraw``, one frame for each of a set of slider positions, and this
-module turns those frames into a small HTML panel: one plain
-``<input type="range">`` per slider (keyboard-usable, with a readout), a status
-line naming the combination on show, the picture, and the frames themselves.
-``book/_static/armlib_frames.js`` (no library) swaps the pictures; without it
-the panel shows the default frame and disabled controls.
-
-Which combinations exist (``combinations``): every slider alone at each of
-its positions, the others at their defaults, and optionally the full grid of
-two interacting sliders (7 of each one's values, ``spread``). Positions
-(``positions``) span a slider's whole live range, are snapped to the live
-slider's step, and include its default.
-
-Frames are encoded as lossless WebP (``encode``): the decoded pixels are
-exactly the live panel's PNG pixels (tested), at 40 to 60 % of the bytes of a
-PNG, which keeps a chapter page with all its frames within its weight budget.
-This module knows nothing of ipywidgets or matplotlib: ``GainPanel``
-supplies the sliders (as ``Axis``) and a function that renders one frame.
+For the book, a ``GainPanel`` renders one frame per combination of slider positions
+(``combinations``: each slider alone over its range, optionally a grid of two), and
+``static_panel`` turns them into a small HTML panel of ``<input type="range">`` controls, a
+status line and the pictures (lossless WebP, ``encode``: exactly the live panel's pixels);
+``book/_static/armlib_frames.js`` swaps the pictures. It knows nothing of ipywidgets or
+matplotlib.
 """
 
 from __future__ import annotations
@@ -34,19 +21,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _checks
+
 __all__ = ["ENV", "Axis", "wanted", "positions", "spread", "combinations", "encode", "decode", "static_panel"]
 
 #: set to "1" (the book build's extension does) to make a displayed GainPanel carry its frames
 ENV = "ARMLIB_FRAMES"
 MIN_POSITIONS, MIN_GRID = 9, 7
+MAX_POSITIONS, MAX_GRID = 41, 15       # a chapter page holds every frame
 _ERROR_CHARS = 300
 
 
 def wanted(flag=None) -> bool:
-    """Whether a panel on display should carry precomputed frames.
+    """Whether a panel on display carries precomputed frames: ``flag``, or if None ``ARMLIB_FRAMES=1``.
 
-    ``flag`` True or False decides; None follows the environment variable
-    ``ARMLIB_FRAMES`` ("1": yes), which the book build sets for its kernels.
+    Raises
+    ------
+    ValueError
+        If ``flag`` is not True, False or None.
     """
     if flag is None:
         return os.environ.get(ENV, "") == "1"
@@ -57,11 +49,13 @@ def wanted(flag=None) -> bool:
 
 @dataclass(frozen=True)
 class Axis:
-    """One slider of the static panel: its precomputed values and their readouts.
+    """One slider of the static panel: ``values`` (increasing) with their readout ``texts``, the index of
+    the ``default`` among them, and the indices that enter a two-slider ``grid`` (empty: in none).
 
-    ``values`` are in increasing order, ``default`` is the index of the
-    slider's default among them, ``grid`` the indices that also enter a
-    two-slider grid (empty when the slider is in none).
+    Raises
+    ------
+    ValueError
+        For fewer than 2 values, a readout missing, or a default index out of range.
     """
 
     name: str
@@ -89,33 +83,34 @@ def _snap(x, lo, step):
 def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     """``n`` values from ``lo`` to ``hi`` (both included), one of them ``default``.
 
-    The default splits the range in two; the other ``n - 1`` values go to
-    the two parts in proportion to their lengths (at least one to a part that
-    is not empty) and are evenly spaced within each. With ``log``, ``lo``,
-    ``hi`` and ``step`` are base-10 exponents (as in a ``FloatLogSlider``)
-    and the spacing is even in the exponent. Each value but the default is
-    snapped to the slider's ``step`` (on the exponent for ``log``), so that
-    the live slider can take it. Returns sorted floats (fewer than ``n``
-    only if the step is too coarse for ``n`` distinct values).
+    The other ``n - 1`` go to the two sides of the default in proportion to their lengths, evenly
+    spaced, each snapped to the live slider's ``step``. With ``log``, ``lo``, ``hi`` and ``step`` are
+    base-10 exponents (as in a ``FloatLogSlider``).
+
+    Returns
+    -------
+    list of float
+        Sorted (fewer than ``n`` only if the step is too coarse).
+
+    Raises
+    ------
+    ValueError
+        For a bound or default that is not a finite number, ``n`` not in 2..41, an empty range, a step
+        that is not positive, or a default outside the range.
 
     >>> positions(10, 150, 60, step=5)
     [10.0, 25.0, 45.0, 60, 80.0, 95.0, 115.0, 130.0, 150.0]
     >>> [round(v, 4) for v in positions(-3, 1, 1.0, n=5, step=0.05, log=True)]
     [0.001, 0.01, 0.1, 1.0, 10.0]
     """
-    for label, v in (("lo", lo), ("hi", hi), ("default", default)):
-        numeric = isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
-        if not numeric or not math.isfinite(v):
-            raise ValueError(f"positions: {label} must be a finite number, got {v!r}")
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-        raise ValueError(f"positions: n must be an integer >= 2, got {n!r}")
+    lo, hi = (_checks.finite_scalar(f"positions: {k}", v) for k, v in (("lo", lo), ("hi", hi)))
+    _checks.integer("positions: n", n, 2, MAX_POSITIONS)
     if not lo < hi:
         raise ValueError(f"positions: needs lo < hi, got lo={lo}, hi={hi}")
-    if step is not None and (isinstance(step, bool) or not isinstance(step, (int, float)) or not step > 0):
-        raise ValueError(f"positions: step must be a positive number or None, got {step!r}")
-    if log and not default > 0:
-        raise ValueError(f"positions: a log slider's default must be > 0, got {default}")
-    d = math.log10(default) if log else float(default)
+    if step is not None:
+        _checks.positive_scalar("positions: step", step)
+    d = _checks.positive_scalar("positions: a log slider's default", default) if log else default
+    d = math.log10(d) if log else _checks.finite_scalar("positions: default", d)
     if not lo - 1e-9 * (hi - lo) <= d <= hi + 1e-9 * (hi - lo):
         raise ValueError(f"positions: default {default} lies outside the slider's range")
     d = min(max(d, lo), hi)
@@ -136,11 +131,9 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
 
 
 def spread(n_values: int, default: int, n: int) -> tuple:
-    """``n`` of the indices ``0 .. n_values - 1``, evenly spread: both ends and ``default`` among them.
+    """``n`` of the indices ``0 .. n_values - 1``, evenly spread, both ends and ``default`` among them.
 
-    The evenly spaced indices, rounded; the one nearest the default becomes
-    the default; any gap left by rounding is filled at the middle of the
-    widest gap.
+    Returns a tuple of indices; raises ValueError unless ``2 <= n <= n_values`` and the default is one.
 
     >>> spread(9, 2, 7)
     (0, 2, 3, 4, 5, 7, 8)
@@ -161,12 +154,8 @@ def spread(n_values: int, default: int, n: int) -> tuple:
 
 
 def combinations(axes, grids=()) -> list:
-    """The index tuples that get a frame: the defaults, each axis alone, each grid in full.
-
-    ``grids`` holds pairs of axis names; a pair's combinations are
-    ``axes[i].grid x axes[j].grid`` with the other axes at their defaults.
-    The defaults come first; no combination twice.
-    """
+    """The index tuples that get a frame: the defaults first, each axis alone, each grid (a pair of
+    axis names: their ``grid`` indices crossed, the others at their defaults); none twice."""
     names = [a.name for a in axes]
     base = tuple(a.default for a in axes)
     out, seen = [], set()
@@ -190,25 +179,31 @@ def combinations(axes, grids=()) -> list:
 
 
 def encode(pixels: np.ndarray) -> tuple:
-    """``(mime type, bytes)`` of an (H, W, 3 or 4) uint8 frame: lossless WebP, exact pixels.
+    """Encode an (H, W, 3|4) uint8 frame as lossless WebP.
 
-    ``exact=True`` keeps the colour of fully transparent pixels too, so an
-    RGBA frame decodes to the very same array.
+    Returns
+    -------
+    (str, bytes)
+        The mime type and the bytes; they decode to the very same array (``exact``: fully transparent
+        pixels keep their colour).
+
+    Raises
+    ------
+    ValueError
+        For another dtype or shape, or a picture without pixels.
     """
-    from PIL import Image, features
+    from PIL import Image
 
     pixels = np.ascontiguousarray(pixels)
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
-        raise ValueError(f"encode: needs an (H, W, 3|4) uint8 array, got {pixels.dtype} {pixels.shape}")
+        raise ValueError(f"encode: pixels must be an (H, W, 3|4) uint8 array, got {pixels.dtype} {pixels.shape}")
+    if 0 in pixels.shape[:2]:
+        raise ValueError(f"encode: pixels must hold at least one row and one column, got shape {pixels.shape}")
     image = Image.fromarray(pixels, "RGB" if pixels.shape[2] == 3 else "RGBA")
     buf = io.BytesIO()
-    if features.check("webp"):
-        # the fastest lossless effort that still models the image (method 1, quality 0): about
-        # 20 ms a frame, 40 % of a PNG's bytes; more effort saves a fifth of the bytes at 2-3x the time
-        image.save(buf, format="webp", lossless=True, quality=0, method=1, exact=True)
-        return "image/webp", buf.getvalue()
-    image.save(buf, format="png", compress_level=6)        # a Pillow built without WebP
-    return "image/png", buf.getvalue()
+    # the fastest lossless effort that still models the image (method 1, quality 0)
+    image.save(buf, format="webp", lossless=True, quality=0, method=1, exact=True)
+    return "image/webp", buf.getvalue()
 
 
 def decode(data: bytes) -> np.ndarray:
@@ -232,31 +227,40 @@ def _note(axes, grids) -> str:
 
 
 def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
-    """The HTML of a precomputed panel: render every combination with ``frame``.
+    """The HTML of a precomputed panel, every combination rendered by ``frame``.
 
-    ``frame(values)`` gets ``{name: value}`` and returns the picture as an
-    (H, W, 3|4) uint8 array, or raises: a combination whose frame raises is
-    kept as its error message, shown in the status line when a reader moves
-    there (as the live panel does, the controls then go back). ``css_size``
-    is the picture's (width, height) in CSS pixels; ``title`` its alt text's
-    start.
+    Parameters
+    ----------
+    axes : list of Axis
+    frame : callable
+        ``frame({name: value})`` returns the picture, an (H, W, 3|4) uint8 array, or raises: then the
+        combination keeps the error message, shown in the status line (and the controls go back).
+    grids : pairs of axis names
+    css_size : (int, int), optional
+        The picture's width and height in CSS pixels (default: its pixels).
+    title : str
+        The start of the picture's alt text.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        For no axes, repeated names, a grid that is not a pair of grid axes, or a failing default frame.
     """
     axes = list(axes)
-    if not axes:
-        raise ValueError("static_panel needs at least one Axis")
     names = [a.name for a in axes]
-    if len(set(names)) != len(names):
-        raise ValueError(f"static_panel: axis names repeat: {names}")
+    if not axes or len(set(names)) != len(names):
+        raise ValueError(f"static_panel: axes must be at least one Axis, names all different, got {names}")
     for pair in grids:
-        if len(pair) != 2 or len(set(pair)) != 2 or any(p not in names for p in pair):
-            raise ValueError(f"static_panel: a grid is a pair of two different axis names "
-                             f"from {names}, got {pair!r}")
-        for p in pair:
-            if len(axes[names.index(p)].grid) < 2:
-                raise ValueError(f"static_panel: axis {p!r} is in a grid but has no grid positions")
-    combos = combinations(axes, grids)
+        if len(pair) != 2 or len(set(pair)) != 2 or any(len(a.grid) < 2 for a in axes if a.name in pair) \
+                or not set(pair) <= set(names):
+            raise ValueError(f"static_panel: a grid must be two different axis names of {names}, each "
+                             f"with grid positions, got {pair!r}")
     images, index, frames = [], {}, {}
-    for combo in combos:
+    for combo in combinations(axes, grids):
         values = {a.name: a.values[k] for a, k in zip(axes, combo)}
         key = ",".join(map(str, combo))
         try:
