@@ -20,6 +20,7 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
+from PIL import Image
 
 from .. import _checks
 
@@ -73,13 +74,6 @@ class Axis:
                              f"outside 0..{len(self.values) - 1}")
 
 
-def _snap(x, lo, step):
-    """x on the grid lo + k step (the positions a live slider can take), to 12 digits."""
-    if step:
-        x = lo + round((x - lo) / step) * step
-    return float(f"{x:.12g}")
-
-
 def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     """``n`` values from ``lo`` to ``hi`` (both included), one of them ``default``.
 
@@ -120,7 +114,7 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     half = 0.5 * (step or 0.0)
     snapped = set()
     for x in xs:
-        x = min(max(_snap(x, lo, step), lo), hi)
+        x = min(max(float(f"{lo + round((x - lo) / step) * step if step else x:.12g}"), lo), hi)
         # within half a step of an end or of the default: that end (the live slider stops there)
         near = [e for e in (lo, hi, d) if abs(x - e) < half - 1e-12]
         snapped.add(float(near[0]) if near else x)
@@ -156,26 +150,16 @@ def spread(n_values: int, default: int, n: int) -> tuple:
 def combinations(axes, grids=()) -> list:
     """The index tuples that get a frame: the defaults first, each axis alone, each grid (a pair of
     axis names: their ``grid`` indices crossed, the others at their defaults); none twice."""
-    names = [a.name for a in axes]
-    base = tuple(a.default for a in axes)
-    out, seen = [], set()
+    names, base = [a.name for a in axes], tuple(a.default for a in axes)
 
-    def add(c):
-        if c not in seen:
-            seen.add(c)
-            out.append(c)
+    def at(**index):
+        return tuple(index.get(n, d) for n, d in zip(names, base))
 
-    add(base)
-    for i, a in enumerate(axes):
-        for k in range(len(a.values)):
-            add(base[:i] + (k,) + base[i + 1:])
-    for pair in grids:
-        i, j = (names.index(p) for p in pair)
-        for ki, kj in itertools.product(axes[i].grid, axes[j].grid):
-            c = list(base)
-            c[i], c[j] = ki, kj
-            add(tuple(c))
-    return out
+    out = [base] + [at(**{a.name: k}) for a in axes for k in range(len(a.values))]
+    for p, q in grids:
+        g = {a.name: a.grid for a in axes}
+        out += [at(**{p: i, q: j}) for i, j in itertools.product(g[p], g[q])]
+    return list(dict.fromkeys(out))
 
 
 def encode(pixels: np.ndarray) -> tuple:
@@ -192,13 +176,12 @@ def encode(pixels: np.ndarray) -> tuple:
     ValueError
         For another dtype or shape, or a picture without pixels.
     """
-    from PIL import Image
-
     pixels = np.ascontiguousarray(pixels)
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
-        raise ValueError(f"encode: pixels must be an (H, W, 3|4) uint8 array, got {pixels.dtype} {pixels.shape}")
+        raise ValueError(f"encode: pixels must be an (H, W, 3|4) uint8 array, got {pixels.dtype} "
+                         f"{pixels.shape}")
     if 0 in pixels.shape[:2]:
-        raise ValueError(f"encode: pixels must hold at least one row and one column, got shape {pixels.shape}")
+        raise ValueError(f"encode: pixels must hold at least one row and one column, got {pixels.shape}")
     image = Image.fromarray(pixels, "RGB" if pixels.shape[2] == 3 else "RGBA")
     buf = io.BytesIO()
     # the fastest lossless effort that still models the image (method 1, quality 0)
@@ -208,8 +191,6 @@ def encode(pixels: np.ndarray) -> tuple:
 
 def decode(data: bytes) -> np.ndarray:
     """The pixels of an encoded frame (or of a PNG), as an (H, W, 3|4) uint8 array."""
-    from PIL import Image
-
     with Image.open(io.BytesIO(data)) as image:
         image.load()
         return np.asarray(image.convert("RGBA" if "A" in image.getbands() else "RGB"))

@@ -1,11 +1,9 @@
 """Gain sliders that re-simulate and redraw one matplotlib figure in place: ``GainPanel``.
 
-The panel never rescales. When built, it runs ``redraw`` at each end of each slider and fixes every
-autoscaled axis to the union of those runs' data, with the axes' margins (limits the notebook set
-stay). A move restores the saved background and draws the artists that change over it (matplotlib's
-blitting API); a legend above them is pasted back as the background has it. Only a move whose data
-leaves the limits draws the whole figure, once, with wider limits that are kept. The book shows
-precomputed frames of the same panel (:mod:`armlib.notebook.frames`).
+The panel never rescales: it runs ``redraw`` at both ends of every slider when built and fixes each
+autoscaled axis to the union of those runs' data. A move restores the saved background and draws the
+artists that change over it (matplotlib's blitting API); only data that leaves the limits draws the
+whole figure, once, with wider limits that are kept. The book shows its frames (``frames``).
 """
 
 from __future__ import annotations
@@ -34,13 +32,14 @@ LABEL_STYLE = {"description_width": "initial"}
 _SLIDERS = (widgets.FloatSlider, widgets.IntSlider, widgets.FloatLogSlider)
 
 
-def _range(fn, value, lo, hi):
-    value, lo, hi = (_checks.finite_scalar(f"{fn}: {k}", v) for k, v in (("value", value), ("min", lo),
-                                                                         ("max", hi)))
-    if not lo < hi or (fn == "log_slider" and not lo > 0):
-        raise ValueError(f"{fn}: needs {'0 < ' if fn == 'log_slider' else ''}min < max, got min={lo}, max={hi}")
+def _range(fn, value, lo, hi, low=-math.inf):
+    value, lo, hi = (_checks.finite_scalar(f"{fn}: {k}", v) for k, v in zip(("value", "min", "max"),
+                                                                            (value, lo, hi)))
+    if not low < lo < hi:
+        raise ValueError(f"{fn}: needs {'0 < ' * (low == 0)}min < max, got min={lo:g}, max={hi:g}")
     if not lo <= value <= hi:
-        raise ValueError(f"{fn}: value (the default) must lie in [min, max] = [{lo:g}, {hi:g}], got {value:g}")
+        raise ValueError(f"{fn}: value (the default) must lie in [min, max] = [{lo:g}, {hi:g}], "
+                         f"got {value:g}")
 
 
 def slider(value, min, max, step=None, description=None, **kw):
@@ -54,13 +53,12 @@ def slider(value, min, max, step=None, description=None, **kw):
     Raises
     ------
     ValueError
-        For an empty range or a default ``value`` outside it (ipywidgets would clamp it silently).
+        For an empty range, or a default ``value`` outside it (ipywidgets would clamp it silently).
     """
     _range("slider", value, min, max)
     kw.setdefault("style", dict(LABEL_STYLE))
-    return widgets.FloatSlider(value=value, min=min, max=max, step=step or (max - min) / 100,
-                               description=description or "", continuous_update=False, readout_format=".3g",
-                               **kw)
+    return widgets.FloatSlider(value=value, min=min, max=max, step=step or (max - min) / 100, **kw,
+                               description=description or "", continuous_update=False, readout_format=".3g")
 
 
 def log_slider(value, min, max, description=None, **kw):
@@ -75,11 +73,11 @@ def log_slider(value, min, max, description=None, **kw):
     ValueError
         As :func:`slider`, and for ``min <= 0``.
     """
-    _range("log_slider", value, min, max)
+    _range("log_slider", value, min, max, low=0)
     kw.setdefault("style", dict(LABEL_STYLE))
     return widgets.FloatLogSlider(value=value, base=10, min=math.log10(min), max=math.log10(max), step=0.05,
-                                  description=description or "", continuous_update=False,
-                                  readout_format=".3g", **kw)
+                                  **kw, description=description or "", continuous_update=False,
+                                  readout_format=".3g")
 
 
 def _readout(s, value) -> str:
@@ -89,8 +87,7 @@ def _readout(s, value) -> str:
 
 
 def _data(ax, union=()) -> np.ndarray:
-    """The axes' data (``relim``), with ``union``, as the points that bound it: corners, and the smallest
-    positive coordinates (what a log axis shows)."""
+    """The points that bound the axes' data (``relim``) and ``union``: corners, smallest positive values."""
     ax.relim(visible_only=True)
     d = ax.dataLim
     pts = np.vstack([[[d.x0, d.y0], [d.x1, d.y1], [d.minposx, d.y0], [d.x0, d.minposy]], *union])
@@ -120,29 +117,27 @@ class GainPanel:
         Drawn at the defaults, and closed: the panel shows it.
     redraw : callable
         Re-simulates and updates artists (``line.set_data``, ``text.set_text``); it leaves the axis
-        limits alone (the panel fixes them).
+        limits alone. Legends are taken as they are (give them a fixed ``loc``).
     dpi : float
         Pixels per inch of the picture, live and in the book's frames (which show it at 2x).
     screen_dpi : float
         CSS pixels per inch at the panel's widest: it fills the output area up to that width, where
-        10-point text is 14 CSS px, JupyterLab's text size.
+        10-point text is 14 CSS px (JupyterLab's text) at 101.
     frames : bool or None
         Carry precomputed frames for the book (None: when ``ARMLIB_FRAMES=1``).
     positions, grid, grid_positions :
-        Frames per slider; a pair of slider names whose combinations get frames too, and how many
-        values of each.
+        Frames per slider; two slider names whose combinations get frames too, with how many of each.
     **sliders :
         Name -> :func:`slider`, :func:`log_slider` or an ipywidgets Float-, Int- or FloatLogSlider.
 
     Raises
     ------
     ValueError
-        For a ``fig`` that is not a Figure, a slider that is not an ipywidgets slider, or an argument out of
-        its range; all checked before any work.
+        For a ``fig`` that is not a Figure, a slider that is not an ipywidgets slider, or an argument
+        out of its range, before any work.
 
-    Attributes: ``sliders``, ``image``, ``status`` (why the last move failed: it was undone), ``widget``;
-    ``last_full_draw``, ``full_draws`` (moves that drew the whole figure), ``last_redraw_ms``,
-    ``last_png_ms`` (the last move's ``redraw``, and its drawing to PNG).
+    Attributes: ``sliders``, ``image``, ``status`` (why the last move failed: it was undone), ``widget``,
+    ``last_full_draw``, ``full_draws``, ``last_redraw_ms``, ``last_png_ms`` (redraw, then drawing to PNG).
     """
 
     def __init__(self, fig, redraw, dpi: float = 144, screen_dpi: float = 101, frames=None,
@@ -152,12 +147,12 @@ class GainPanel:
             raise ValueError(f"GainPanel: fig must be a matplotlib Figure (as in fig, ax = plt.subplots()), "
                              f"got {type(fig).__name__}")
         if not callable(redraw) or not sliders:
-            raise ValueError(f"GainPanel needs a callable redraw (got {type(redraw).__name__}) and at least "
-                             f"one slider (got {len(sliders)})")
+            raise ValueError(f"GainPanel needs a callable redraw (got {type(redraw).__name__}) and at "
+                             f"least one slider (got {len(sliders)})")
         for name, s in sliders.items():
             if not isinstance(s, _SLIDERS) or getattr(s, "base", 10) != 10:
-                raise ValueError(f"GainPanel: slider {name!r} must be an ipywidgets FloatSlider, IntSlider or "
-                                 f"FloatLogSlider of base 10 (armlib's slider, log_slider), got {s!r}")
+                raise ValueError(f"GainPanel: slider {name!r} must be an ipywidgets FloatSlider, IntSlider "
+                                 f"or FloatLogSlider of base 10 (armlib's slider, log_slider), got {s!r}")
         for label, v in (("dpi", dpi), ("screen_dpi", screen_dpi)):
             if not 0 < _checks.finite_scalar(f"GainPanel: {label}", v) <= 600:
                 raise ValueError(f"GainPanel: {label} must lie in (0, 600], got {v}")
@@ -166,7 +161,7 @@ class GainPanel:
         _checks.integer("GainPanel: grid_positions", grid_positions, _frames.MIN_GRID,
                         min(positions, _frames.MAX_GRID))
         if grid is not None and (isinstance(grid, str) or len(tuple(grid)) != 2 or len(set(grid)) != 2
-                                 or any(g not in sliders for g in grid)):
+                                 or not set(grid) <= set(sliders)):
             raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, "
                              f"got {grid!r}")
         self.fig, self.redraw_fn, self.dpi, self.sliders = fig, redraw, dpi, sliders
@@ -190,7 +185,8 @@ class GainPanel:
     # ------------------------------------------------------------------ the fixed axes
     def _tracked(self) -> list:
         """Every child of the figure and of its axes (not the axes themselves): whose changes count."""
-        return [a for owner in (self.fig, *self.fig.axes) for a in owner.get_children() if not isinstance(a, Axes)]
+        return [a for owner in (self.fig, *self.fig.axes) for a in owner.get_children()
+                if not isinstance(a, Axes)]
 
     def _unstale(self):
         for a in self._tracked():
@@ -202,8 +198,8 @@ class GainPanel:
                       for ax in self.fig.axes}
         self._union, self._changing, defaults = {ax: () for ax in self._auto}, set(), self.values()
         for name, s in self.sliders.items():
-            ends = (10.0 ** s.min, 10.0 ** s.max) if isinstance(s, widgets.FloatLogSlider) else (s.min, s.max)
-            for end in ends:
+            log = isinstance(s, widgets.FloatLogSlider)
+            for end in (10.0 ** s.min, 10.0 ** s.max) if log else (s.min, s.max):
                 self._unstale()
                 try:
                     self.redraw_fn(**{**defaults, name: end})
@@ -213,42 +209,40 @@ class GainPanel:
                 self._changing |= {a for a in self._tracked() if a.stale}
                 self._union = union
 
-    def _set_limits(self, ax, dirs, pts):
-        """The limits along ``dirs`` to hold ``pts`` with the axes' margins (matplotlib's autoscaling), fixed."""
-        self._union[ax] = [pts]
-        ax.update_datalim(pts)                                       # after _data's relim
-        ax.set_autoscalex_on(0 in dirs)
-        ax.set_autoscaley_on(1 in dirs)
-        ax.autoscale_view()
-        ax.set_xlim(ax.get_xlim())                                   # autoscaling off
-        ax.set_ylim(ax.get_ylim())
-
     def _widen(self, first=False) -> bool:
-        """Fix the autoscaled limits (``first``), or widen those that this move's data leaves; whether any."""
+        """Fix the autoscaled limits (``first``), or widen those that this move's data leaves; whether any.
+
+        Matplotlib's autoscaling (the axes' margins, log scales) of the data seen so far, then fixed.
+        """
         widened = False
         for ax, dirs in self._auto.items():
             pts = _data(ax, self._union[ax])
             out = dirs if first else [i for i in dirs if _leaves(ax, pts, i)]
             if out and len(pts):
-                self._set_limits(ax, out, pts)
-                widened = True
+                self._union[ax], widened = [pts], True
+                ax.update_datalim(pts)                               # after _data's relim
+                ax.set_autoscalex_on(0 in out)
+                ax.set_autoscaley_on(1 in out)
+                ax.autoscale_view()
+                ax.set_xlim(ax.get_xlim())                           # autoscaling off
+                ax.set_ylim(ax.get_ylim())
         return widened
 
     # ------------------------------------------------------------------ drawing
     def _layers(self) -> list:
-        """``(owner, artists)`` drawn on every move: per axes (and then the figure), its children from the
+        """``(owner, artists)`` drawn on every move: per axes (then the figure), its children from the
         lowest z-order of those that change up, in matplotlib's order."""
         out = []
         for owner in [*sorted(self.fig.axes, key=lambda ax: ax.get_zorder()), self.fig]:
             kids = [a for a in owner.get_children() if a is not owner.patch and not isinstance(a, Axes)]
-            if isinstance(owner, Axes) and not (owner.axison and owner.get_frame_on()):
-                kids = [a for a in kids if a not in owner.spines.values()]
-            if isinstance(owner, Axes) and not owner.axison:
-                kids = [a for a in kids if a not in (owner.xaxis, owner.yaxis)]
+            if isinstance(owner, Axes):
+                skip = [] if owner.axison and owner.get_frame_on() else list(owner.spines.values())
+                skip += [] if owner.axison else [owner.xaxis, owner.yaxis]     # as Axes.draw leaves them
+                kids = [a for a in kids if a not in skip]
             z = [a.get_zorder() for a in kids if a in self._changing]
             if z:
-                above = [a for a in kids if a.get_zorder() >= min(z)]
-                out.append((owner, sorted(above, key=lambda a: a.get_zorder())))
+                out.append((owner, sorted((a for a in kids if a.get_zorder() >= min(z)),
+                                          key=lambda a: a.get_zorder())))
         return out
 
     def _view_key(self):
@@ -269,10 +263,8 @@ class GainPanel:
             fig.set_canvas(shown)
 
     def render(self) -> np.ndarray:
-        """The figure as the panel draws it now: an (H, W, 3|4) uint8 array (RGB when opaque).
-
-        Blitted, unless a limit changed, an artist that was static changed, or the data left the limits.
-        """
+        """The figure as the panel draws it now, an (H, W, 3|4) uint8 array (RGB when opaque): blitted,
+        unless a limit changed, an artist the slider ends left alone changed, or data left the limits."""
         with self._canvas() as canvas:
             first = self._background is None
             full = first or self._view_key() != self._view or any(
@@ -280,7 +272,8 @@ class GainPanel:
             full = self._widen(first) or full                  # after the check: widening stales the axes
             layers = self._layers()
             if full:
-                hidden = [a for _, arts in layers for a in arts if not (a.get_animated() or isinstance(a, Legend))]
+                hidden = [a for _, arts in layers for a in arts
+                          if not (a.get_animated() or isinstance(a, Legend))]
                 for a in hidden:
                     a.set_animated(True)
                 try:
@@ -289,6 +282,7 @@ class GainPanel:
                     for a in hidden:
                         a.set_animated(False)
                 self._background = canvas.copy_from_bbox(self.fig.bbox)
+                # a legend above changing artists is pasted back as the background has it
                 self._legends = {a: canvas.copy_from_bbox(a.get_window_extent().padded(1))
                                  for _, arts in layers for a in arts if isinstance(a, Legend)}
                 self._view, self.full_draws = self._view_key(), self.full_draws + 1
@@ -306,7 +300,7 @@ class GainPanel:
             return (rgba[..., :3] if self.fig.get_facecolor()[3] == 1 else rgba).copy()
 
     def png(self) -> bytes:
-        """:meth:`render` as PNG bytes (zlib's fastest level: the picture only travels to the page)."""
+        """:meth:`render` as PNG (zlib's fastest level: the picture only travels to the page)."""
         buf = io.BytesIO()
         Image.fromarray(self.render()).save(buf, "png", compress_level=1)
         return buf.getvalue()
@@ -331,7 +325,7 @@ class GainPanel:
         self.last_redraw_ms, self.last_png_ms = (t1 - t0) * 1e3, (time.perf_counter() - t1) * 1e3
 
     def _describe(self, values) -> str:
-        return ", ".join(f"{self.sliders[n].description or n} = {_readout(self.sliders[n], v)}"
+        return ", ".join(f"{self.sliders[n].description} = {_readout(self.sliders[n], v)}"
                          for n, v in values.items())
 
     def _failed(self, values, why):
@@ -359,15 +353,15 @@ class GainPanel:
         """``redraw`` at the snapshot's values, then its limits (those that differ) and data."""
         values, limits, union = snapshot
         self.redraw_fn(**values)
+        self._union = dict(union)
         for ax, (xlim, ylim) in limits.items():
             if ax.get_xlim() != xlim:
                 ax.set_xlim(xlim)
             if ax.get_ylim() != ylim:
                 ax.set_ylim(ylim)
-        self._union = dict(union)
 
     def frame(self, values: dict) -> np.ndarray:
-        """The picture this panel shows when moved from its defaults straight to ``values`` (in static_html)."""
+        """The picture the panel shows when moved from its defaults straight to ``values`` (static_html)."""
         if self._defaults is None:
             raise ValueError("GainPanel.frame is for use inside static_html")
         self._back_to(self._defaults)
@@ -375,29 +369,29 @@ class GainPanel:
         return self.render()
 
     def axes_for_frames(self) -> list:
-        """The sliders as :class:`armlib.notebook.frames.Axis`: positions over each range, with the default."""
-        out, grid = [], tuple(self.grid or ())
+        """The sliders as :class:`armlib.notebook.frames.Axis`: positions over each range, and default."""
+        out = []
         for name, s in self.sliders.items():
-            log = isinstance(s, widgets.FloatLogSlider)
-            pos = _frames.positions(s.min, s.max, s.value, self.positions, step=float(s.step) or None, log=log)
+            pos = _frames.positions(s.min, s.max, s.value, self.positions, step=float(s.step) or None,
+                                    log=isinstance(s, widgets.FloatLogSlider))
             if len(pos) < _frames.MIN_POSITIONS:
                 raise ValueError(f"GainPanel frames: slider {name!r} has only {len(pos)} distinct positions "
                                  f"(its step {s.step} is too coarse for {self.positions})")
-            if isinstance(s, widgets.IntSlider):
-                pos = sorted({int(round(v)) for v in pos})
+            pos = sorted({int(round(v)) for v in pos}) if isinstance(s, widgets.IntSlider) else pos
             default = pos.index(s.value)
-            on_grid = _frames.spread(len(pos), default, self.grid_positions) if name in grid else ()
-            out.append(_frames.Axis(name=name, label=s.description or name, values=tuple(pos),
-                                    texts=tuple(_readout(s, v) for v in pos), default=default, grid=on_grid))
+            grid = _frames.spread(len(pos), default, self.grid_positions) if name in (self.grid or ()) else ()
+            out.append(_frames.Axis(name=name, label=s.description, values=tuple(pos), default=default,
+                                    texts=tuple(_readout(s, v) for v in pos), grid=grid))
         return out
 
     def static_html(self) -> str:
-        """The precomputed panel (:func:`armlib.notebook.frames.static_panel`); the panel is then as before."""
+        """The precomputed panel (:func:`armlib.notebook.frames.static_panel`); the panel then as before."""
         axes, start = self.axes_for_frames(), self.values()
         if self._shown != start:
             raise ValueError(f"GainPanel: no figure on show at {self._describe(start)} "
                              f"({self.status.value}), so there are no defaults to make frames from")
-        self._defaults = (start, {ax: (ax.get_xlim(), ax.get_ylim()) for ax in self.fig.axes}, dict(self._union))
+        limits = {ax: (ax.get_xlim(), ax.get_ylim()) for ax in self.fig.axes}
+        self._defaults = (start, limits, dict(self._union))
         try:
             return _frames.static_panel(axes, self.frame, grids=[tuple(self.grid)] if self.grid else [],
                                         css_size=self.css_size, title="The panel's figure")
