@@ -59,7 +59,8 @@ def test_positions_span_the_range_with_the_default_and_the_step():
 @pytest.mark.parametrize("args, match", [
     ((1, 1, 1), "lo < hi"), ((0, 1, 2), "outside the slider's range"), ((0, 1, 0.5, 1), "n must be"),
     ((0, float("nan"), 0.5), "hi must be finite"), ((0, 1, "0.5"), "default must be"),
-    ((0, 1, 0.5, 10**6), r"n must be an integer in 2..41"), ((-1, 1, 0.5, 9, 0, True), "step must be positive"),
+    ((0, 1, 0.5, 10**6), r"n must be an integer in 2..41"),
+    ((-1, 1, 0.5, 9, 0, True), "step must be positive"),
 ])
 def test_positions_reject_bad_arguments(args, match):
     with pytest.raises(ValueError, match=match):
@@ -135,8 +136,8 @@ def test_every_frame_is_the_live_png_at_its_gains(rendered):
 def test_some_frames_widen_an_axis(rendered):
     # the check above covers a frame drawn with wider limits (k = 2, the bump), not only blitted ones
     html, *_ = rendered
-    data = panel_data(html)
-    assert 2.0 in frames.positions(0.5, 3.0, 1.0, step=0.01)
+    k_at_2 = frames.positions(0.5, 3.0, 1.0, step=0.01).index(2.0)
+    assert f"{k_at_2},{panel_data(html)['sliders'][1]['default']}" in panel_data(html)["frames"]
     p = new_panel()
     try:
         ylim = p.fig.axes[1].get_ylim()

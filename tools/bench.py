@@ -1,31 +1,10 @@
-"""``python tools/bench.py``: armlib's closed loop against the straightforward one.
+"""``python tools/bench.py`` (``make bench``): armlib's closed loop, and the live gain sliders.
 
-Case "p2-10s": the Problem 2 loop (reference plant, theta_d1 = 2(1 - e^-t),
-theta_d2 = 3(1 - e^-2t), a^(0) = 0, q(0) = q'(0) = 0, Lambda = 5 I, K_D = 10 I,
-P = 0.1 I, 10 s, 2000 output points). The reference is written as a first
-draft would write it: numpy arrays built on every call, ``np.linalg.inv(H)``,
-RK45 at rtol 1e-6, with the sign of q~ correct. Both run in this process,
-alternately, several times; medians are reported. ``max_abs_diff_rad`` is
-armlib's q(t) against a tight solution (DOP853, rtol 1e-11) of the same loop.
-
-Cases "slider-pN-ends" and "slider-pN-middle": each chapter's gain-slider panel
-(the cell tagged "slider-panel", whose last expression is the ``GainPanel``
-named ``panel``), live only (no ``ARMLIB_FRAMES``), in a kernel that ran the
-chapter up to that cell with nbclient. Every slider in turn goes to its
-minimum, a quarter of its range, its maximum, three quarters, and back to its
-default; each move is timed from setting the value to the new PNG in the
-panel's image. "ends" are the moves to a minimum or maximum, "middle" the
-others. ``median_ms`` is the median wall time, ``cpu_ms`` the kernel's CPU time
-(what the wall time would be on an idle machine), ``redraw_ms`` and ``png_ms``
-split it; ``blitted`` and ``full_draws`` count the moves that drew only what
-changes and those that drew the whole figure; ``png_bytes`` is the median
-picture sent per move. Target: ``median_ms`` <= 100 with every move blitted.
-``--notebooks DIR`` takes the chapters (and the armlib) of another tree.
-
-Case "p4-projection-30s": Problem 4's projected transient through ``simulate``,
-whose switching is located as events (:mod:`armlib.sim.events`).
-
-Prints one JSON line per case.
+Cases "p2-10s" (armlib against a straightforward implementation of Problem 2's loop),
+"p4-projection-30s" (Problem 4's projected transient through ``simulate``) and, per chapter,
+"slider-pN-ends" and "slider-pN-middle" (the panel's moves; see :func:`slider_case`). Prints one
+JSON line per case; ``--sliders-only`` and ``--no-sliders`` pick, ``--notebooks DIR`` takes the
+chapters (and the armlib) of another tree, for a comparison.
 """
 
 from __future__ import annotations
@@ -124,6 +103,13 @@ def _timed(fn):
 
 
 def p2_case() -> dict:
+    """Case "p2-10s": the Problem 2 loop (reference plant, theta_d1 = 2(1 - e^-t),
+    theta_d2 = 3(1 - e^-2t), a^(0) = 0, q(0) = q'(0) = 0, Lambda = 5 I, K_D = 10 I,
+    P = 0.1 I, 10 s, 2000 output points). The reference is written as a first
+    draft would write it: numpy arrays built on every call, ``np.linalg.inv(H)``,
+    RK45 at rtol 1e-6, with the sign of q~ correct. Both run in this process,
+    alternately, several times; medians are reported. ``max_abs_diff_rad`` is
+    armlib's q(t) against a tight solution (DOP853, rtol 1e-11) of the same loop."""
     ref_run = _straightforward()
     arm_run = _armlib_case()
     compile_ms, _ = _timed(arm_run)  # first call generates the fused code
@@ -165,8 +151,8 @@ def p4_case(rtol: float = 1e-8) -> dict:
     for _ in range(REPEATS):
         dt, res = _timed(events_run)
         ms.append(dt)
-    return {"case": "p4-projection-30s", "events_ms": round(statistics.median(ms), 2), "events_nfev": int(res.nfev),
-            "events_excursion": float(max(0.0, np.max(lower - res.a_hat)))}
+    return {"case": "p4-projection-30s", "events_ms": round(statistics.median(ms), 2),
+            "events_nfev": int(res.nfev), "events_excursion": float(max(0.0, np.max(lower - res.a_hat)))}
 
 
 # ----------------------------------------------------------------------------
@@ -202,7 +188,8 @@ def _armlib_slider_probe(panel):
         print(json.dumps({"positions": kind, "moves": len(sel), "median_ms": med("ms"),
                           "cpu_ms": med("cpu_ms"), "redraw_ms": med("redraw_ms"), "png_ms": med("png_ms"),
                           "max_ms": round(max(r["ms"] for r in sel), 1),
-                          "blitted": sum(not r["full"] for r in sel), "full_draws": sum(r["full"] for r in sel),
+                          "blitted": sum(not r["full"] for r in sel),
+                          "full_draws": sum(r["full"] for r in sel),
                           "png_bytes": int(statistics.median(r["png_bytes"] for r in sel)),
                           "errors": sum(r["error"] for r in sel)}))
 _armlib_slider_probe(panel)
@@ -210,9 +197,18 @@ _armlib_slider_probe(panel)
 
 
 def slider_case(path: pathlib.Path) -> list[dict]:
-    """The chapter's cases "slider-pN-ends" and "slider-pN-middle": its panel (the cell tagged
-    "slider-panel", whose last expression is ``panel``), live only (no ``ARMLIB_FRAMES``), in a kernel
-    that ran the chapter up to that cell, each move timed from setting the value to the new PNG."""
+    """Cases "slider-pN-ends" and "slider-pN-middle": each chapter's gain-slider panel
+    (the cell tagged "slider-panel", whose last expression is the ``GainPanel``
+    named ``panel``), live only (no ``ARMLIB_FRAMES``), in a kernel that ran the
+    chapter up to that cell with nbclient. Every slider in turn goes to its
+    minimum, a quarter of its range, its maximum, three quarters, and back to its
+    default; each move is timed from setting the value to the new PNG in the
+    panel's image. "ends" are the moves to a minimum or maximum, "middle" the
+    others. ``median_ms`` is the median wall time, ``cpu_ms`` the kernel's CPU time
+    (what the wall time would be on an idle machine), ``redraw_ms`` and ``png_ms``
+    split it; ``blitted`` and ``full_draws`` count the moves that drew only what
+    changes and those that drew the whole figure; ``png_bytes`` is the median
+    picture sent per move. Target: ``median_ms`` <= 100 with every move blitted."""
     import nbformat
     from nbclient import NotebookClient
 

@@ -7,31 +7,22 @@ so every number in the prose comes from an executed cell.
 
 from __future__ import annotations
 
-import math
-import numbers
+from .. import _checks
 
 __all__ = ["glue_num"]
 
 
 def glue_num(key: str, value) -> None:
-    """Glue ``value`` under ``key`` as a plain float.
+    """Glue ``value`` under ``key`` as a plain float (a numpy scalar's text would be ``np.float64(...)``).
 
-    A plain float, because a numpy 2 scalar's text is ``np.float64(...)`` and a
-    format spec would not apply. A value that is not a finite real number is a
-    ValueError: the prose would otherwise print "nan" or "inf" as a result.
+    Raises
+    ------
+    ValueError
+        For an empty key, or a value that is not a finite real number (the prose would print "nan").
     """
     if not isinstance(key, str) or not key:
         raise ValueError(f"glue_num: key must be a non-empty string, got {key!r}")
-    if isinstance(value, bool):
-        raise ValueError(f"glue_num({key!r}): value must be a real number, got {value!r}")
-    if not isinstance(value, numbers.Real):
-        try:
-            value = float(value)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"glue_num({key!r}): value must be a real number, got {value!r}") from exc
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"glue_num({key!r}): value must be finite, got {value}")
+    value = _checks.finite_scalar(f"glue_num({key!r}): value", value)
     from myst_nb import glue  # only chapters glue; armlib itself does not need myst_nb
 
     glue(key, value, display=False)

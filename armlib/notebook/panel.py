@@ -99,8 +99,7 @@ def _data(ax, union=()) -> np.ndarray:
     return out[np.isfinite(out).all(axis=1)]
 
 
-def _leaves(ax, pts, i) -> bool:
-    """Whether the points leave the axes' limits along ``i`` (0: x, 1: y)."""
+def _leaves(ax, pts, i) -> bool:        # whether the points leave the axes' limits along i (0: x, 1: y)
     lo, hi = sorted((ax.get_xlim, ax.get_ylim)[i]())
     v = pts[:, i]
     if (ax.xaxis, ax.yaxis)[i].get_scale() == "log":
@@ -114,15 +113,12 @@ class GainPanel:
     Parameters
     ----------
     fig : matplotlib.figure.Figure
-        Drawn at the defaults, and closed: the panel shows it.
+        Drawn at the defaults, and closed: the panel shows it. Legends need a fixed ``loc``.
     redraw : callable
-        Re-simulates and updates artists (``line.set_data``, ``text.set_text``); it leaves the axis
-        limits alone. Legends are taken as they are (give them a fixed ``loc``).
-    dpi : float
-        Pixels per inch of the picture, live and in the book's frames (which show it at 2x).
-    screen_dpi : float
-        CSS pixels per inch at the panel's widest: it fills the output area up to that width, where
-        10-point text is 14 CSS px (JupyterLab's text) at 101.
+        Re-simulates and updates artists (``line.set_data``, ``text.set_text``), not axis limits.
+    dpi, screen_dpi : float
+        Pixels per inch of the picture (the book's frames show it at 2x); CSS pixels per inch at the
+        panel's widest (it fills the output area up to that): at 101, 10-point text is 14 CSS px.
     frames : bool or None
         Carry precomputed frames for the book (None: when ``ARMLIB_FRAMES=1``).
     positions, grid, grid_positions :
@@ -175,14 +171,13 @@ class GainPanel:
         self.widget = widgets.VBox([row, self.status, self.image])
         self.last_redraw_ms = self.last_png_ms = float("nan")
         self.last_full_draw, self.full_draws, self._holding = True, 0, False
-        self._agg = self._background = self._view = self._defaults = self._shown = None
+        self._agg = self._background = self._view = self._shown = None
         self._scan_ends()
         for name, s in sliders.items():
             s.description = s.description or name
             s.observe(lambda _: self._holding or self.update(), names="value")
         self.update()
 
-    # ------------------------------------------------------------------ the fixed axes
     def _tracked(self) -> list:
         """Every child of the figure and of its axes (not the axes themselves): whose changes count."""
         return [a for owner in (self.fig, *self.fig.axes) for a in owner.get_children()
@@ -228,7 +223,6 @@ class GainPanel:
                 ax.set_ylim(ax.get_ylim())
         return widened
 
-    # ------------------------------------------------------------------ drawing
     def _layers(self) -> list:
         """``(owner, artists)`` drawn on every move: per axes (then the figure), its children from the
         lowest z-order of those that change up, in matplotlib's order."""
@@ -305,7 +299,6 @@ class GainPanel:
         Image.fromarray(self.render()).save(buf, "png", compress_level=1)
         return buf.getvalue()
 
-    # ------------------------------------------------------------------ moves
     def values(self) -> dict:
         """The sliders' values, name -> value."""
         return {name: s.value for name, s in self.sliders.items()}
@@ -348,7 +341,6 @@ class GainPanel:
             self._holding = False
         self.status.value = f"<span style='color:#b00'>{html.escape(msg)}</span>"
 
-    # ------------------------------------------------------------------ the static book
     def _back_to(self, snapshot):
         """``redraw`` at the snapshot's values, then its limits (those that differ) and data."""
         values, limits, union = snapshot
@@ -359,14 +351,6 @@ class GainPanel:
                 ax.set_xlim(xlim)
             if ax.get_ylim() != ylim:
                 ax.set_ylim(ylim)
-
-    def frame(self, values: dict) -> np.ndarray:
-        """The picture the panel shows when moved from its defaults straight to ``values`` (static_html)."""
-        if self._defaults is None:
-            raise ValueError("GainPanel.frame is for use inside static_html")
-        self._back_to(self._defaults)
-        self.redraw_fn(**values)
-        return self.render()
 
     def axes_for_frames(self) -> list:
         """The sliders as :class:`armlib.notebook.frames.Axis`: positions over each range, and default."""
@@ -385,19 +369,24 @@ class GainPanel:
         return out
 
     def static_html(self) -> str:
-        """The precomputed panel (:func:`armlib.notebook.frames.static_panel`); the panel then as before."""
+        """The precomputed panel (:func:`armlib.notebook.frames.static_panel`), each frame the picture the
+        panel shows when moved from its defaults straight there; the panel is then as before."""
         axes, start = self.axes_for_frames(), self.values()
         if self._shown != start:
             raise ValueError(f"GainPanel: no figure on show at {self._describe(start)} "
                              f"({self.status.value}), so there are no defaults to make frames from")
-        limits = {ax: (ax.get_xlim(), ax.get_ylim()) for ax in self.fig.axes}
-        self._defaults = (start, limits, dict(self._union))
+        defaults = (start, {ax: (ax.get_xlim(), ax.get_ylim()) for ax in self.fig.axes}, dict(self._union))
+
+        def frame(values):
+            self._back_to(defaults)
+            self.redraw_fn(**values)
+            return self.render()
+
         try:
-            return _frames.static_panel(axes, self.frame, grids=[tuple(self.grid)] if self.grid else [],
+            return _frames.static_panel(axes, frame, grids=[tuple(self.grid)] if self.grid else [],
                                         css_size=self.css_size, title="The panel's figure")
         finally:
-            snapshot, self._defaults = self._defaults, None
-            self._back_to(snapshot)
+            self._back_to(defaults)
             self.image.value = self.png()
 
     def _repr_mimebundle_(self, include=None, exclude=None, **kwargs):

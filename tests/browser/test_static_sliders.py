@@ -315,8 +315,8 @@ def test_static_panel(opened, site, notebook, report):
     report(f"{notebook.stem}: {len(inputs)} sliders, {len(data['frames'])} combinations, "
            f"{len(data['images'])} frames ({frames_weight / 1e6:.2f} MB); page with images and frames "
            f"{weight / 1e6:.2f} MB (limit {PAGE_LIMIT_BYTES / 1e6:.0f} MB), shared theme assets "
-           f"{shared / 1e6:.2f} MB; keypress to new picture (decoded before the key): median {statistics.median(timings):.1f} ms, "
-           f"max {max(timings):.1f} ms")
+           f"{shared / 1e6:.2f} MB; keypress to new picture (decoded before the key): "
+           f"median {statistics.median(timings):.1f} ms, max {max(timings):.1f} ms")
     assert weight <= PAGE_LIMIT_BYTES, f"{docname}: page with its frames weighs {weight / 1e6:.2f} MB"
 
 
