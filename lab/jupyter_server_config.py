@@ -1,19 +1,19 @@
 """The Jupyter server configuration of ``make lab`` (loaded with ``--config``).
 
-The chapters are committed without outputs (tests/test_notebooks_clean.py), and
-JupyterLab saves, and autosaves, whatever the page shows. So every notebook this
-server writes is written without outputs: ``strip_outputs`` runs before each save
-and empties each code cell's outputs and execution count, drops JupyterLab's
-per-cell execution timing and the saved widget state, and keeps everything else
-(sources, cell tags, the mystnb figure metadata). The page keeps its outputs
-while it is open; a notebook opened again shows none, as in the repository.
-
-The hook is registered by a subclass of the server's default contents manager:
-setting the ``pre_save_hook`` trait from a config file works too, but makes the
-server log a spurious "Overriding existing pre_save_hook" warning.
+Every notebook this server writes, autosaves included, is written without outputs
+(the chapters are committed without them): ``strip_outputs`` runs before each save,
+registered by a subclass of the default contents manager (setting ``pre_save_hook``
+from a config file makes the server log a spurious warning). A quiet start: the
+lab's settings directory is lab/settings, whose overrides.json turns the news feed
+(and its consent toast) and the update check off in the page; the server fetches
+no news and checks for no update.
 """
 
+import pathlib
+
 from jupyter_server.services.contents.largefilemanager import AsyncLargeFileManager
+
+HERE = pathlib.Path(__file__).resolve().parent
 
 
 def strip_outputs(model, path=None, contents_manager=None, **kwargs):
@@ -39,3 +39,6 @@ class OutputFreeContentsManager(AsyncLargeFileManager):
 
 c = get_config()  # noqa: F821 (defined by the config loader)
 c.ServerApp.contents_manager_class = OutputFreeContentsManager
+c.LabApp.app_settings_dir = str(HERE / "settings")
+c.LabApp.news_url = None
+c.LabApp.check_for_updates_class = "jupyterlab.NeverCheckForUpdate"

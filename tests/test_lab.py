@@ -1,18 +1,31 @@
-"""``make lab``: its server strips outputs before every save, runs as root, takes ARGS.
+"""``make lab``: its server strips outputs before every save, runs as root, takes ARGS,
+starts quietly; and each chapter's Gain sliders section runs after the set-up cell alone.
 
 The hook is tested through jupyter_server's own contents managers loaded with the
 project's config file, the path a save from JupyterLab (autosave included) takes.
+The sliders section is run with nbclient in a fresh kernel, as a student in
+JupyterLab runs it (the inline backend, no precomputed frames); the times are
+reported in the "measured" lines at the end of the module, never asserted.
 """
 
 import asyncio
 import copy
+import importlib.util
 import json
 import pathlib
 import subprocess
+import time
+
+import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "lab" / "jupyter_server_config.py"
 CHAPTER = sorted((ROOT / "notebooks").glob("p4_*.ipynb"))[0]
+CHAPTERS = sorted((ROOT / "notebooks").glob("p[0-9]_*.ipynb"))
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+_spec = importlib.util.spec_from_file_location("nbtool", ROOT / "tools" / "notebooks.py")
+nbtool = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(nbtool)
 
 
 def project_config():
@@ -96,3 +109,62 @@ def test_make_lab_uses_the_config_and_passes_args():
 
 def test_make_lab_allows_root_as_root():
     assert "--allow-root" in make_lab_command(LAB_UID=0).split()
+
+
+def test_make_lab_starts_quietly():
+    """No news consent toast, no update check: the lab's own settings (lab/settings) say so."""
+    cfg = project_config()
+    settings = pathlib.Path(cfg.LabApp.app_settings_dir)
+    assert settings.parent == CONFIG.parent
+    overrides = json.loads((settings / "overrides.json").read_text())
+    notification = overrides["@jupyterlab/apputils-extension:notification"]
+    assert notification["fetchNews"] == "false" and notification["checkForUpdates"] is False
+    assert cfg.LabApp.news_url is None
+    assert cfg.LabApp.check_for_updates_class == "jupyterlab.NeverCheckForUpdate"
+
+
+@pytest.fixture(scope="module")
+def measured(request):
+    lines = []
+    yield lines.append
+    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
+    capture = request.config.pluginmanager.get_plugin("capturemanager")
+    if lines and reporter and capture:
+        with capture.global_and_fixture_disabled():
+            reporter.write_sep("-", "measured")
+            for line in lines:
+                reporter.write_line(line)
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: p.stem)
+def test_sliders_section_runs_after_the_set_up_alone(path, measured, monkeypatch):
+    """The first code cell, then the Gain sliders section's code cells, in a fresh kernel:
+    the slider-panel cell shows the live panel (its widget view, a widget that exists)."""
+    import nbformat
+    from nbclient import NotebookClient
+    monkeypatch.delenv("MPLBACKEND", raising=False)   # the kernel's inline backend, as in lab
+    monkeypatch.delenv("ARMLIB_FRAMES", raising=False)
+    nb = nbformat.read(str(path), as_version=4)
+    keep = nbtool.sliders_alone(nb)
+    nb.cells = [nb.cells[i] for i in keep]
+    tags = [c.metadata.get("tags", []) for c in nb.cells]
+    assert sum("slider-panel" in t for t in tags) == 1 and "slider-panel" in tags[-1], tags
+    client = NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(path.parent)}})
+    t0 = time.monotonic()
+    with client.setup_kernel():
+        t1 = time.monotonic()
+        for k, cell in enumerate(nb.cells):
+            client.execute_cell(cell, k)       # raises CellExecutionError on an error
+            if k == 0:
+                t2 = time.monotonic()
+    t3 = time.monotonic()
+    outputs = nb.cells[-1].outputs
+    views = [o["data"][WIDGET_VIEW] for o in outputs if WIDGET_VIEW in o.get("data", {})]
+    assert len(views) == 1, f"{path.name}: the slider-panel cell shows {[o.get('data', {}).keys() for o in outputs]}"
+    assert views[0]["model_id"] in client.widget_state, f"{path.name}: the panel's widget was never created"
+    errors = [o for c in nb.cells for o in c.outputs if o["output_type"] == "error"]
+    assert not errors, errors
+    measured(f"{path.stem}: panel through the sliders section alone in {t3 - t0:.1f} s "
+             f"(kernel start {t1 - t0:.1f} s, set-up cell {t2 - t1:.1f} s, section {t3 - t2:.1f} s; "
+             f"cells {keep})")

@@ -27,6 +27,20 @@ def source_hidden_wanted(cell: dict) -> bool:
     return cell["cell_type"] == "code" and bool(tags & HIDDEN_TAGS)
 
 
+def sliders_alone(nb: dict) -> list[int]:
+    """The cells a student runs for the panel alone: the first code cell (the
+    set-up) and the code cells of the "Gain sliders" section, by index."""
+    cells = nb["cells"]
+    code = [i for i, c in enumerate(cells) if c["cell_type"] == "code"]
+    heads = [i for i, c in enumerate(cells) if c["cell_type"] == "markdown"
+             and "".join(c["source"]).startswith("## Gain sliders")]
+    if not code or len(heads) != 1:
+        raise ValueError(f"{len(code)} code cells, {len(heads)} '## Gain sliders' sections")
+    end = next((i for i in range(heads[0] + 1, len(cells)) if cells[i]["cell_type"] == "markdown"
+                and "".join(cells[i]["source"]).startswith(("# ", "## "))), len(cells))
+    return [code[0]] + [i for i in code if heads[0] < i < end]
+
+
 def problems(nb: dict) -> list[str]:
     """What disagrees with the rule in notebook ``nb``, one line per cell."""
     out = []
