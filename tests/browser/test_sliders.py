@@ -146,10 +146,11 @@ FOLLOW_NOTE_JS = """async (path) => {
   a.click();
   const head = nb.content.widgets.find(c => c.model.type === 'markdown'
       && c.model.sharedModel.getSource().startsWith('## Gain sliders'));
-  const inView = () => {
-    if (!head.node.isConnected) return false;
-    const box = head.node.getBoundingClientRect(), view = nb.content.node.getBoundingClientRect();
-    return box.bottom > box.top && box.top >= view.top - 1 && box.top < view.bottom;
+  const inView = () => {   // the heading itself, whole, inside the notebook's area
+    const h = head.node.isConnected && head.node.querySelector('h2');
+    if (!h) return false;
+    const box = h.getBoundingClientRect(), view = nb.content.node.getBoundingClientRect();
+    return box.bottom > box.top && box.top >= view.top - 1 && box.bottom <= view.bottom + 1;
   };
   const t0 = performance.now();
   while (!inView() && performance.now() - t0 < 10000) await new Promise(r => setTimeout(r, 100));
