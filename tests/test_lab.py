@@ -72,7 +72,7 @@ def contents_manager(root):
 
 
 def test_saving_from_make_lab_writes_no_outputs(tmp_path):
-    """Case 17 of issue 18: JupyterLab autosaved outputs into notebooks/ and make test then failed."""
+    """A save from JupyterLab (an autosave too) writes the notebook without outputs."""
     cm = contents_manager(tmp_path)
     nb = chapter_with_outputs()
     model = {"type": "notebook", "format": "json", "content": copy.deepcopy(nb)}
@@ -101,7 +101,7 @@ def make_lab_command(**variables) -> str:
 
 
 def test_make_lab_uses_the_config_and_passes_args():
-    """Case 16: make lab failed as root and could not pass arguments."""
+    """make lab starts JupyterLab with the project's config and passes ARGS on."""
     line = make_lab_command(LAB_UID=1000, ARGS="--no-browser --port=8899")
     assert f"--config={CONFIG}" in line and "--no-browser --port=8899" in line
     assert "--allow-root" not in line.split() and line.split()[-1] == "notebooks/"
