@@ -10,7 +10,7 @@ import pytest
 
 from armlib import AdaptiveTracking, Pendulum, Trajectory, simulate
 from armlib.sim.events import solve_projected
-from armlib.laws.projection import _excursion
+from armlib.laws.projection import excursion as _excursion
 
 
 def _scalar(u, a0, lower, upper=None, t_final=30.0, rtol=1e-9, **kw):

@@ -99,10 +99,10 @@ def test_fused_torque_equals_the_generic_loop(name, plant, ctrl, rng):
     q0 = Q_STAR + np.array([-0.3, 0.2, -0.2, 0.3])
     fused = simulate(plant, ctrl, 2.0, q0, n_out=201, rtol=1e-10, atol=1e-12)
     generic = simulate(plant, ctrl, 2.0, q0, n_out=201, rtol=1e-10, atol=1e-12, fused=False)
-    assert fused.extra["fused"] and not generic.extra["fused"]
+    assert (fused.loop, generic.loop) == ("fused", "generic")
     np.testing.assert_allclose(fused.q, generic.q, atol=1e-8)
     np.testing.assert_allclose(fused.tau, generic.tau, rtol=1e-7, atol=1e-7)
-    loop = compile_closed_loop(plant, ctrl, None)
+    loop, _ = compile_closed_loop(plant, ctrl, None)
     for _ in range(5):
         x = np.concatenate((Q_STAR + rng.normal(size=4), rng.normal(size=4)))
         tau, _ = ctrl(0.0, x[:4], x[4:], ctrl.z0, None)
@@ -111,15 +111,18 @@ def test_fused_torque_equals_the_generic_loop(name, plant, ctrl, rng):
         np.testing.assert_allclose(loop.tau(np.zeros(1), x[None, :])[0], tau, rtol=1e-11, atol=1e-11)
 
 
-def test_a_subclass_that_overrides_call_or_a_reference_is_not_fused():
+def test_a_subclass_that_overrides_call_is_not_fused():
     class Leaky(TwoSpringImpedance):
         def __call__(self, t, q, dq, z, ref):
             tau, z = super().__call__(t, q, dq, z, ref)
             return tau - 0.1 * dq, z
 
     ctrl = Leaky(ARM, X_E, X_2, **GAINS)
-    assert compile_closed_loop(ARM, ctrl, None) is None
-    assert not simulate(ARM, ctrl, 0.1, Q_STAR, n_out=3).extra["fused"]
+    assert compile_closed_loop(ARM, ctrl, None)[0] is None
+    r = simulate(ARM, ctrl, 0.5, Q_STAR + 0.1, n_out=3)
+    assert r.loop == "generic" and "__call__" in r.extra["why_generic"]
+    plain = simulate(ARM, TwoSpringImpedance(ARM, X_E, X_2, **GAINS), 0.5, Q_STAR + 0.1, n_out=3)
+    assert np.abs(plain.dq - r.dq).max() > 1e-4
 
 
 def test_the_posture_term_lives_in_the_null_space(rng):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from armlib import AdaptiveTracking, Pendulum, Trajectory, project, simulate
-from armlib.laws.projection import _excursion
+from armlib.laws.projection import excursion as _excursion
 
 
 def _random_case(rng):
@@ -87,10 +87,10 @@ def test_doctest_style_examples():
     (([0.0, 1.0], [1.0, 1.0], [0.0, np.inf]), {}, "lower"),
     (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [np.nan, 2.0]), {}, "upper"),
     (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [-np.inf, 2.0]), {}, "upper"),
-    (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, -1.0]), {}, "upper bound below lower bound.*\\[1\\]"),
+    (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, -1.0]), {}, "upper must be >= lower.*\\[1\\]"),
     (([0.0, 1.0], [1.0, 1.0], "low"), {}, "lower"),
-    (([-0.1, 1.0], [1.0, 1.0], [0.0, 0.0]), {"tol": 0.01}, "outside the admissible set"),
-    (([0.0, 3.0], [1.0, 1.0], [0.0, 0.0], [1.0, 2.0]), {"tol": 0.0}, "outside the admissible set"),
+    (([-0.1, 1.0], [1.0, 1.0], [0.0, 0.0]), {"tol": 0.01}, "lies .* outside"),
+    (([0.0, 3.0], [1.0, 1.0], [0.0, 0.0], [1.0, 2.0]), {"tol": 0.0}, "lies .* outside"),
     (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0]), {"tol": -1.0}, "tol"),
     (([0.0, 1.0], [1.0, 1.0], [0.0, 0.0]), {"tol": "small"}, "tol"),
 ])
@@ -109,11 +109,11 @@ GAINS = dict(Lambda=1.0, K_D=2.0, P=np.diag([5.0, 5.0, 20.0]))
 
 @pytest.mark.parametrize("kw, match", [
     (dict(a_hat0=[0.0, 0.0, 8.0], bounds=([0, 0, 1.0], None), P=[[5, 1, 0], [1, 5, 0], [0, 0, 20]]),
-     "diagonal P"),
+     "P must be diagonal"),
     (dict(a_hat0=[0.0, 0.0, 0.5], bounds=([0, 0, 1.0], None)), "a_hat0.*outside"),
     (dict(a_hat0=None, bounds=([0, 0, 1.0], None)), "a_hat0.*outside"),      # default a^(0) = 0
     (dict(a_hat0=[0.0, 0.0, 8.0], bounds=([0, 0, 1.0], [5, 5, 5])), "a_hat0.*outside"),
-    (dict(a_hat0=[0.0, 0.0, 8.0], bounds=([0, 0, 1.0], [5, -1, 10])), "upper bound below"),
+    (dict(a_hat0=[0.0, 0.0, 8.0], bounds=([0, 0, 1.0], [5, -1, 10])), "upper must be >= lower"),
     (dict(a_hat0=[0.0, 0.0, 8.0], bounds=([0, 0], None)), "lower"),
     (dict(a_hat0=[0.0, 0.0, 8.0], bounds=[0, 0, 1.0]), "pair"),
 ])

@@ -1,22 +1,20 @@
 """Adaptive controllers in the sign convention of book/notation.md.
 
-q~ = q - q_d, q'_r = q'_d - Lambda q~, s = q' - q'_r = q~' + Lambda q~.
-
-Every controller is a callable ``(t, q, dq, z, ref) -> (tau, dz)`` where ``z``
-is its own state (here the estimate a^) and ``ref = (q_d, q'_d, q''_d)``;
-``armlib.sim.simulate`` integrates plant and controller together.
-
-Each law is written once, in ``_law``, with operations that numpy arrays and
-sympy matrices share; :mod:`armlib.sim.fused` runs the same code on symbols to
-generate the fused closed-loop right-hand side the simulator uses.
+q~ = q - q_d, q'_r = q'_d - Lambda q~, s = q' - q'_r = q~' + Lambda q~. Each law is
+written once, in ``_law``, with operations numpy arrays and sympy matrices share: the
+controller's call runs it on numbers, ``symbolic_law`` on the symbols the simulator's
+fused code is generated from (the protocol of :mod:`armlib.sim.protocol`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import sympy as sp
 
 from .._checks import flag, spd_matrix, vector
-from .projection import _bounds, _excursion, _project
+from ..models.symbolic import matrix_symbols
+from .frozen import readonly, value
+from .projection import check_bounds, excursion
 
 __all__ = ["AdaptiveTracking", "AdaptivePD"]
 
@@ -24,41 +22,48 @@ __all__ = ["AdaptiveTracking", "AdaptivePD"]
 class _SlidingAdaptive:
     """What the adaptive laws share: q_r, s, the regressor and a^' = -P Y^T s.
 
-    ``bounds = (lower, upper or None)`` projects a^' componentwise onto the
-    admissible set (:func:`armlib.laws.projection.project`); it needs a diagonal P
-    and an a_hat0 inside the set.
+    ``bounds = (lower, upper or None)`` asks the simulator to project a^' onto the
+    admissible set (:func:`armlib.laws.projection.project`); it needs a diagonal P and
+    an a_hat0 inside the set. The call returns the nominal update; the simulator projects.
     """
 
-    #: names of the gain matrices, in the order the fused code takes them
-    gain_names: tuple = ("Lambda", "P")
     #: the law needs (q_d, q'_d, q''_d): simulate refuses to run it without a reference
     needs_reference = True
+    #: the methods the symbolic form stands for (a subclass overriding one is not fused)
+    symbolic_covers = ("__call__", "_law", "_errors", "_feedback")
 
-    def __init__(self, model, Lambda, P, a_hat0=None, adapt: bool = True, bounds=None):
+    def __post_init__(self):
+        model = self.model
         if not hasattr(model, "regressor") or not hasattr(model, "n_params"):
             raise ValueError(f"model must provide regressor() and n_params, got {model!r}")
-        self.model = model
         n, p = model.n, model.n_params
-        self.n = n
-        self.Lambda = spd_matrix("Lambda", Lambda, n)
-        self.P = spd_matrix("P", P, p)
-        self.adapt = flag("adapt", adapt)
-        self.a_hat0 = np.zeros(p) if a_hat0 is None else vector("a_hat0", a_hat0, p)
-        # the estimate is the controller's state when adapting; a constant otherwise
-        self.z0 = self.a_hat0.copy() if self.adapt else np.zeros(0)
-        self._a_fixed = self.a_hat0.copy()
-        self.bounds = None
-        if bounds is not None:
-            if not isinstance(bounds, (tuple, list)) or len(bounds) != 2:
-                raise ValueError(f"bounds must be a pair (lower, upper or None), got {bounds!r}")
-            lower, upper = _bounds(bounds[0], bounds[1], p)
-            if np.count_nonzero(self.P - np.diag(np.diag(self.P))):
-                raise ValueError(f"the componentwise projection needs a diagonal P, got\n{self.P}")
-            gap = _excursion(self.a_hat0, lower, upper)
+        new = {name: spd_matrix(name, getattr(self, name), p if name == "P" else n)
+               for name in self.gain_names}
+        new["adapt"] = flag("adapt", self.adapt)
+        new["a_hat0"] = np.zeros(p) if self.a_hat0 is None else vector("a_hat0", self.a_hat0, p)
+        if self.bounds is not None:
+            if not isinstance(self.bounds, (tuple, list)) or len(self.bounds) != 2:
+                raise ValueError(f"bounds must be a pair (lower, upper or None), got {self.bounds!r}")
+            lower, upper = check_bounds(self.bounds[0], self.bounds[1], p)
+            P = new["P"]
+            if np.count_nonzero(P - np.diag(np.diag(P))):
+                raise ValueError(f"P must be diagonal for the componentwise projection (bounds), got\n{P}")
+            gap = excursion(new["a_hat0"], lower, upper)
             if gap > 0:
-                raise ValueError(f"a_hat0 = {self.a_hat0} lies {gap:.3g} outside the admissible set "
-                                 f"(lower = {lower}, upper = {upper})")
-            self.bounds = (lower, upper)
+                raise ValueError(f"a_hat0 must lie in the admissible set (lower = {lower}, upper = {upper}); "
+                                 f"a_hat0 = {new['a_hat0']} lies {gap:.3g} outside")
+            new["bounds"] = (readonly(lower), readonly(upper))
+        for name, v in new.items():
+            object.__setattr__(self, name, readonly(v))
+
+    @property
+    def n(self) -> int:
+        return self.model.n
+
+    @property
+    def z0(self) -> np.ndarray:
+        """The initial state: the estimate a^(0) when adapting, else empty (a^ stays a_hat0)."""
+        return self.a_hat0.copy() if self.adapt else np.zeros(0)
 
     @property
     def gains(self) -> dict:
@@ -66,11 +71,7 @@ class _SlidingAdaptive:
 
     @staticmethod
     def _errors(q, dq, ref, Lambda):
-        """q~, q~', q'_r, q''_r, s (eq:sliding); numpy or sympy alike.
-
-        This is the one place the error convention lives: a subclass that
-        overrides it changes both the generic and the fused loop.
-        """
+        """q~, q~', q'_r, q''_r, s (eq:sliding); numpy or sympy alike."""
         q_d, dq_d, ddq_d = ref
         qt = q - q_d
         dqt = dq - dq_d
@@ -78,9 +79,6 @@ class _SlidingAdaptive:
         ddqr = ddq_d - Lambda @ dqt
         s = dqt + Lambda @ qt
         return qt, dqt, dqr, ddqr, s
-
-    def _feedback(self, qt, dqt, s, G):  # pragma: no cover - abstract
-        raise NotImplementedError
 
     def _law(self, q, dq, a_hat, ref, regressor, G):
         """(tau, a^') from the law; ``regressor`` and gains ``G`` are passed in
@@ -92,41 +90,109 @@ class _SlidingAdaptive:
         return tau, da
 
     def law(self, q, dq, a_hat, ref, regressor, G):
-        """The law, ``_law``, on values of the caller's choosing: the lines the
-        simulator runs, for example on generic sympy symbols in a proof check.
+        """The law on values of the caller's choosing (numbers, or generic sympy symbols).
 
-        ``regressor(q, dq, q'_r, q''_r)`` returns Y and ``G`` maps
-        :attr:`gain_names` to the gains.
+        Parameters
+        ----------
+        q, dq, a_hat : array_like or sympy.Matrix
+            The state and the estimate.
+        ref : tuple
+            (q_d, q'_d, q''_d).
+        regressor : callable
+            ``regressor(q, dq, q'_r, q''_r) -> Y``.
+        G : dict
+            The gains, one per name of :attr:`gain_names`.
+
+        Returns
+        -------
+        tuple
+            (tau, a^'): the torque and the nominal update -P Y^T s.
+
+        Raises
+        ------
+        ValueError
+            If G lacks a gain.
         """
         missing = [name for name in self.gain_names if name not in G]
         if missing:
             raise ValueError(f"G must hold the gains {self.gain_names}, missing {missing}")
         return self._law(q, dq, a_hat, ref, regressor, G)
 
-    def nominal(self, t, q, dq, z, ref):
-        """(tau, u): the law with the nominal update u = -P Y^T s, not projected.
-
-        ``armlib.sim.simulate`` integrates a projected law on this and locates the
-        projection's switching itself (:mod:`armlib.sim.events`)."""
-        a_hat = z if self.adapt else self._a_fixed
+    def __call__(self, t, q, dq, z, ref):
+        """(tau, dz): the law at the estimate z (or the fixed a_hat0), dz the nominal update."""
+        a_hat = z if self.adapt else self.a_hat0
         tau, da = self._law(q, dq, a_hat, ref, self.model.regressor, self.gains)
         return tau, (da if self.adapt else z)
-
-    def __call__(self, t, q, dq, z, ref):
-        tau, da = self.nominal(t, q, dq, z, ref)
-        if self.adapt and self.bounds is not None:
-            # armlib.laws.projection.project's law; the bounds were checked in __init__
-            da = _project(z, da, *self.bounds)
-        return tau, da
 
     def sliding(self, q_tilde, dq_tilde):
         """s = q~' + Lambda q~ on arrays of shape (N, n)."""
         return dq_tilde + q_tilde @ self.Lambda.T
 
+    # -- the symbolic form (armlib.sim.protocol) ------------------------------
+    @property
+    def symbolic_key(self):
+        model = self.model
+        return (type(self), self.adapt, getattr(model, "symbolic_key", type(model)), model.n, model.n_params)
 
+    def symbolic_parts(self):
+        """(label, piece, symbolic method, methods it stands for) of the controller and its model."""
+        parts = [("the controller", self, "symbolic_law", self.symbolic_covers),
+                 ("the controller's model", self.model, "symbolic_regressor", ("regressor",))]
+        base = getattr(self.model, "base", None)
+        if base is not None:
+            parts.append(("the controller's model's base", base, "symbolic_regressor", ("regressor",)))
+        return parts
+
+    def symbolic_law(self, q, dq, ref):
+        """(tau, dz, z, inputs): ``_law`` on the symbols q, dq, ref; z the estimate's symbols (when
+        adapting), inputs the symbols that stand for :meth:`symbolic_values`."""
+        Y_expr, (yq, ydq, ydqr, yddqr) = self.model.symbolic_regressor()
+        a = sp.Matrix(sp.symbols(f"ahat_0:{self.model.n_params}", real=True))
+        G = {name: matrix_symbols(name, *getattr(self, name).shape) for name in self.gain_names}
+
+        def regressor(q_, dq_, dqr_, ddqr_):
+            return Y_expr.xreplace(dict(zip([*yq, *ydq, *ydqr, *yddqr], [*q_, *dq_, *dqr_, *ddqr_])))
+
+        tau, da = self._law(q, dq, a, ref, regressor, G)
+        gains = [s for name in self.gain_names for s in G[name]]
+        if self.adapt:
+            return list(tau), list(da), list(a), gains
+        return list(tau), [], [], list(a) + gains
+
+    def symbolic_values(self) -> list:
+        """The numbers that :meth:`symbolic_law`'s inputs stand for, in their order."""
+        out = [] if self.adapt else list(self.a_hat0)
+        for name in self.gain_names:
+            out.extend(getattr(self, name).ravel())
+        return [float(v) for v in out]
+
+
+@value
 class AdaptiveTracking(_SlidingAdaptive):
     """tau = Y a^ - K_D s,  a^' = -P Y^T s  (Slotine and Li; eq:adaptive-law).
 
+    Parameters
+    ----------
+    model
+        What the controller knows of the plant: ``n``, ``n_params``, ``regressor``.
+    Lambda, K_D : float, array_like
+        n x n symmetric positive definite (a scalar k means k I, a vector a diagonal).
+    P : float, array_like
+        n_params x n_params symmetric positive definite adaptation gain.
+    a_hat0 : array_like, optional
+        The initial estimate (default zero).
+    adapt : bool
+        False holds a^ at a_hat0 (a fixed-parameter law).
+    bounds : tuple, optional
+        (lower, upper or None): the estimate is projected onto them (eq:p4-projection).
+
+    Raises
+    ------
+    ValueError
+        For a gain that is not SPD, an a_hat0 of the wrong length or outside the bounds, bad bounds.
+
+    Examples
+    --------
     >>> from armlib import TwoLinkArm
     >>> ctrl = AdaptiveTracking(TwoLinkArm(), Lambda=5.0, K_D=10.0, P=0.1)
     >>> tau, da = ctrl(0.0, np.zeros(2), np.zeros(2), np.zeros(5),
@@ -135,28 +201,38 @@ class AdaptiveTracking(_SlidingAdaptive):
     array([5., 0.])
     """
 
+    model: object
+    Lambda: object
+    K_D: object
+    P: object
+    a_hat0: object = None
+    adapt: bool = True
+    bounds: object = None
+    #: names of the gain matrices, in the order the fused code takes them
     gain_names = ("Lambda", "P", "K_D")
-
-    def __init__(self, model, Lambda, K_D, P, a_hat0=None, adapt: bool = True, bounds=None):
-        super().__init__(model, Lambda, P, a_hat0, adapt, bounds)
-        self.K_D = spd_matrix("K_D", K_D, self.n)
 
     def _feedback(self, qt, dqt, s, G):
         return -(G["K_D"] @ s)
 
 
+@value
 class AdaptivePD(_SlidingAdaptive):
     """tau = Y a^ - K_d q~' - K_p q~,  a^' = -P Y^T s  (Problem 3; eq:adaptive-pd).
 
-    With K_d = K_D and K_p = Lambda K_D this is exactly ``AdaptiveTracking``.
+    The parameters are those of :class:`AdaptiveTracking`, with the n x n SPD gains K_p, K_d
+    in place of K_D. With K_d = K_D and K_p = Lambda K_D this is exactly ``AdaptiveTracking``.
     """
 
+    model: object
+    Lambda: object
+    K_p: object
+    K_d: object
+    P: object
+    a_hat0: object = None
+    adapt: bool = True
+    bounds: object = None
     gain_names = ("Lambda", "P", "K_p", "K_d")
-
-    def __init__(self, model, Lambda, K_p, K_d, P, a_hat0=None, adapt: bool = True, bounds=None):
-        super().__init__(model, Lambda, P, a_hat0, adapt, bounds)
-        self.K_p = spd_matrix("K_p", K_p, self.n)
-        self.K_d = spd_matrix("K_d", K_d, self.n)
 
     def _feedback(self, qt, dqt, s, G):
         return -(G["K_d"] @ dqt) - G["K_p"] @ qt
+

@@ -1,32 +1,12 @@
 """The projection's switching located as solver events (Problem 4, eq:p4-projection).
 
-Integrated as one discontinuous right-hand side, the projected update of
-:mod:`armlib.laws.projection` lets a step that crosses a bound carry the nominal
-update past it, and the dense output interpolate across the kink, so a
-returned estimate can lie outside the set by an amount that depends on the
-tolerance. Here every component of the estimate is instead, between two
-switches, either
-
-* *free*: a^'_i = u_i, the nominal update, a smooth right-hand side; or
-* *held*: a^'_i = 0, with a^_i exactly on its bound,
-
-so that the solver only ever integrates smooth right-hand sides. A free
-component that reaches its bound is stopped there (its value set to the bound)
-and held; a held one is released when u_i points back into the set. The
-distance of every free component to its bound, and the nominal update of every
-held one, are checked at every step end and every output time, and the update
-of a held one also at every time at which one of the solver's own evaluations
-(its stages) finds it pointing inward, so no returned estimate lies outside
-the set (beyond the rounding of the root's location). A switch is located by
-``scipy.optimize.brentq`` on the step's dense output, as ``solve_ivp`` locates
-its events, after probing the interval so that the first of several sign
-changes is found (a component released at the start of a step may come back
-to its bound within it). A sign change that starts and ends between two
-checks (a free component that dips out and back within one step) can still go
-unseen, as with ``solve_ivp``'s events.
-
-:func:`solve_projected` returns what ``solve_ivp`` returns (``t``, ``y``,
-``status``, ``message``, ``nfev``) and the list of switches.
+Each component of the estimate is, between two switches, either *free* (a^'_i = u_i, the
+nominal update) or *held* on its bound (a^'_i = 0), so the solver only integrates smooth
+right-hand sides. A free component that reaches its bound is stopped there; a held one is
+released when u_i points back into the set. Both are checked at every step end, output time
+and (for a held one) every stage that finds u_i pointing inward, and located by ``brentq``
+on the step's dense output after probing the interval, so the first of several sign changes
+is found. A sign change that starts and ends between two checks can still go unseen.
 """
 
 from __future__ import annotations
@@ -37,9 +17,9 @@ import numpy as np
 import scipy.integrate
 from scipy.optimize import brentq
 
-from ..laws.projection import _bounds, _stopped
+from ..laws.projection import check_bounds, stopped
 
-__all__ = ["ProjectedSolution", "Switch", "solve_projected", "switching_bounds"]
+__all__ = ["ProjectedSolution", "Switch", "solve_projected"]
 
 _EPS = np.finfo(float).eps
 _RELEASE_XTOL = 1e-12
@@ -72,14 +52,6 @@ class ProjectedSolution:
     switches: list = field(default_factory=list)
 
 
-def switching_bounds(controller):
-    """``controller.bounds`` when its projection is to be integrated here (an
-    adapting controller with a ``nominal`` law), else None."""
-    if not (getattr(controller, "adapt", False) and hasattr(controller, "nominal")):
-        return None
-    return getattr(controller, "bounds", None)
-
-
 def _solver_class(method):
     cls = getattr(scipy.integrate, method, None) if isinstance(method, str) else None
     if not (isinstance(cls, type) and issubclass(cls, scipy.integrate.OdeSolver)):
@@ -105,7 +77,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
     y = np.array(y0, dtype=float)
     t0, t_end = float(t_span[0]), float(t_span[1])
     p = np.atleast_1d(np.asarray(bounds[0], dtype=float)).shape[0]
-    lower, upper = _bounds(bounds[0], bounds[1], p)
+    lower, upper = check_bounds(bounds[0], bounds[1], p)
     upper = np.full(p, np.inf) if upper is None else upper
     zi = z_start + np.arange(p)
     if zi[-1] >= y.shape[0]:
@@ -119,7 +91,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
         return np.array(fun(t, x), dtype=float)
 
     u0 = nominal(t0, y)[zi]
-    held_lo, held_hi = _stopped(y[zi], u0, lower, upper)
+    held_lo, held_hi = stopped(y[zi], u0, lower, upper)
     y[zi] = np.where(held_lo, lower, np.where(held_hi, upper, y[zi]))
     out = np.empty((y.shape[0], t_eval.shape[0]))
     k = int(np.searchsorted(t_eval, t0, side="right"))

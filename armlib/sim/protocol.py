@@ -1,0 +1,170 @@
+"""What :func:`armlib.sim.simulate` may ask of the pieces of a loop, written once.
+
+The numeric protocol, which every piece must follow:
+
+* **plant**: ``n`` (its joints) and ``forward(q, dq, tau) -> q''``;
+* **controller**: ``n``, ``z0`` (its state's initial value, empty for none), ``needs_reference``,
+  ``bounds`` (None, or ``(lower, upper or None)``: the simulator then projects the state onto
+  them, eq:p4-projection) and ``__call__(t, q, dq, z, ref) -> (tau, dz)``, dz the nominal update;
+* **reference**: ``n``, ``__call__(t) -> (q_d, q'_d, q''_d)`` and ``evaluate(times)``.
+
+The optional symbolic form, from which :mod:`armlib.sim.fused` generates one right-hand side:
+
+* plant: ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)`` or None;
+* controller: ``symbolic_key`` (hashable: what the code depends on besides the values),
+  ``symbolic_law(q, dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()``
+  (the numbers ``inputs`` stand for) and ``symbolic_parts()``: (label, piece, name of its symbolic
+  method, the numeric methods that form stands for) for the controller and its own pieces;
+* reference: the sympy columns ``q_d``, ``dq_d``, ``ddq_d`` in ``armlib.models.trajectory.t``.
+
+A piece is fused only if no subclass overrides a numeric method its symbolic form stands for:
+each must be the one of the class that declares the form, or of armlib's own class it derives from.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import real_array
+
+__all__ = ["PLANT", "REFERENCE", "overridden", "GenericLoop"]
+
+#: (label, symbolic attribute, the numeric methods it stands for) of a plant and of a reference
+PLANT = ("the plant", "symbolic_forward", ("forward",))
+REFERENCE = ("the reference", "q_d", ("__call__", "evaluate"))
+
+
+def overridden(piece, declared: str, methods) -> str | None:
+    """The first of ``methods`` that ``piece``'s class overrides below the class declaring its
+    symbolic form ``declared`` (and below armlib's own class), or None when there is none.
+    """
+    mro = type(piece).__mro__
+    # the declaring class: where the name is a class attribute, else whose __init__ sets it
+    owner = next((c for c in mro if declared in vars(c)), None) or next(c for c in mro if "__init__" in vars(c))
+    home = next((c for c in mro if c.__module__.split(".")[0] == "armlib"), owner)
+    for name in methods:
+        own = getattr(type(piece), name, None)
+        if own is not getattr(owner, name, None) and own is not getattr(home, name, None):
+            return name
+    return None
+
+
+def _armlib(piece) -> bool:
+    return type(piece).__module__.split(".")[0] == "armlib"
+
+
+def _value(what, v, shape, like, t, finite=False, owner=""):
+    """What a piece returned, as a float array of ``shape``, or a ValueError that says who, when and
+    what was expected; ``finite``: a non-finite value is one too (``owner`` returned it)."""
+    if not (type(v) is np.ndarray and v.dtype == np.float64 and v.shape == shape):
+        when = f" (at t = {t:.6g} s)"
+        try:
+            arr = real_array(what, v)
+        except ValueError as exc:
+            raise ValueError(f"{exc}{when}") from None
+        if arr.shape != shape:
+            got = f"a scalar {v!r}" if arr.ndim == 0 else f"shape {arr.shape}"
+            raise ValueError(f"{what} must have shape {shape} ({like}), got {got}{when}")
+        v = arr
+    if finite and not np.isfinite(v).all():
+        raise ValueError(f"{what} must be finite; the {owner} returned a non-finite {v} at t = {t:.6g} s")
+    return v
+
+
+class GenericLoop:
+    """The generic loop: plant, controller, reference and disturbance called one by one, what
+    each returns checked on every call (shape, real; finiteness by the Watch)."""
+
+    def __init__(self, n, nz, plant, controller, ref_at, disturbance, limit):
+        self.n, self.nz, self.plant, self.controller = n, nz, plant, controller
+        self.ref_at, self.disturbance, self.limit = ref_at, disturbance, limit
+        # armlib's own pieces run quietly (their values are checked); a user's warn as they would
+        self.quiet = {name: _armlib(piece) for name, piece in
+                      (("plant", plant), ("controller", controller), ("reference", ref_at))}
+
+    def reference(self, t, finite=False):
+        ref = self.ref_at(t)
+        if ref is None:
+            return None
+        if not (isinstance(ref, (tuple, list)) and len(ref) == 3):
+            raise ValueError(f"reference(t) must return (q_d, q'_d, q''_d), got {ref!r} (at t = {t:.6g} s)")
+        return tuple(_value(f"the reference's {name}", v, (self.n,), "one per joint", t, finite, "reference")
+                     for name, v in zip(("q_d", "q'_d", "q''_d"), ref))
+
+    def law(self, t, q, dq, z, ref, finite=False):
+        """(tau, dz) the controller returns, checked, tau saturated by the limit."""
+        if self.quiet["controller"]:
+            with np.errstate(all="ignore"):
+                out = self.controller(t, q, dq, z, ref)
+        else:
+            out = self.controller(t, q, dq, z, ref)
+        if type(out) is not tuple or len(out) != 2:
+            if not (isinstance(out, (tuple, list)) and len(out) == 2):
+                got = f"an array of shape {np.shape(out)}" if isinstance(out, np.ndarray) else repr(out)
+                raise ValueError(f"the controller must return a pair (tau, dz), got {got} at t = {t:.6g} s "
+                                 "(a controller without a state returns (tau, z), z being empty)")
+        tau = _value("the controller's tau", out[0], (self.n,), "one torque per joint of the plant", t, finite,
+                     "controller")
+        dz = _value("the controller's dz", out[1], (self.nz,), "like controller.z0", t, finite, "controller")
+        return (tau if self.limit is None else self.limit(tau)), dz
+
+    def push(self, t, q, dq, finite=False):
+        if self.disturbance is None:
+            return 0.0
+        return _value("the disturbance", self.disturbance(t, q, dq), (self.n,), "one torque per joint of the "
+                      "plant", t, finite, "disturbance")
+
+    def accel(self, t, q, dq, tau, finite=False):
+        if self.quiet["plant"]:
+            with np.errstate(all="ignore"):
+                ddq = self.plant.forward(q, dq, tau)
+        else:
+            ddq = self.plant.forward(q, dq, tau)
+        return _value("the plant's q''", ddq, (self.n,), "one per joint", t, finite, "plant")
+
+    def rhs(self, t, x):
+        n = self.n
+        q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
+        tau, dz = self.law(t, q, dq, z, self.reference(t))
+        return np.concatenate((dq, self.accel(t, q, dq, tau + self.push(t, q, dq)), dz))
+
+    def torque(self, t, x):
+        n = self.n
+        return self.law(t, x[:n], x[n:2 * n], x[2 * n:], self.reference(t))[0]
+
+    def probe(self, x0):
+        """The pieces at t = 0, each checked finite: a bad one is a ValueError before any work."""
+        n = self.n
+        q, dq, z = x0[:n].copy(), x0[n:2 * n].copy(), x0[2 * n:].copy()
+        ref = self.reference(0.0, True)
+        try:
+            with np.errstate(all="ignore"):
+                tau, _ = self.law(0.0, q, dq, z, ref, True)
+        except TypeError as exc:
+            if ref is None:
+                raise ValueError(f"the controller fails with reference=None ({exc}): does it track a "
+                                 "reference? Pass reference=") from exc
+            raise
+        with np.errstate(all="ignore"):
+            self.push(0.0, q, dq, True)
+
+    def culprit(self, t, x) -> str:
+        """Which piece is not finite (or raises) at (t, x), as a phrase."""
+        if not np.all(np.isfinite(x)):
+            return f"at t = {t:.6g} s the state itself is not finite"
+        n, what = self.n, "reference"
+        q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
+        try:
+            with np.errstate(all="ignore"):
+                ref = self.reference(t, True)
+                what = "controller"
+                tau, _ = self.law(t, q, dq, z, ref, True)
+                what = "disturbance"
+                tau = tau + self.push(t, q, dq, True)
+                what = "plant"
+                self.accel(t, q, dq, tau, True)
+        except Exception as exc:
+            if type(exc) is ValueError and str(exc) != "math domain error":
+                return f"at t = {t:.6g} s {exc}"
+            return f"at t = {t:.6g} s the {what} raised {type(exc).__name__}: {exc}"
+        return f"at t = {t:.6g} s the loop is not finite though each piece is (an overflow in the fused code?)"
