@@ -78,7 +78,7 @@ class Watch:
                     exc.add_note(f"(raised in simulate's right-hand side at t = {t:.6g} s)")
                     raise
                 raise self.stop("non-finite", f"raised ValueError: {exc}", t, x, True) from exc
-            if not math.isfinite(sum(d) if type(d) is list else d.sum()):
+            if not (math.isfinite(sum(d)) if type(d) is list else np.isfinite(d).all()):
                 what = None if bad is None else bad(t, np.array(x, dtype=float))
                 raise self.stop("non-finite", what or f"the right-hand side is not finite: {list(d)}", t, x)
             if t > self.t_good:

@@ -131,7 +131,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
             if type(exc) is ValueError and str(exc) != "math domain error":
                 raise
             a = np.full(n, np.nan)  # named below
-        if not math.isfinite(a.sum()):
+        if not np.isfinite(a).all():
             raise Stop("non-finite", pieces.culprit(t, np.concatenate((q, dq, z_k))), t_k,
                        np.concatenate((q_k, dq_k, z_k)))
         return a
@@ -158,7 +158,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
         t = t_k = k * h
         t_end = t_final if k == count - 1 else min((k + 1) * h, t_final)
         q_k, dq_k, z_k = q, dq, z
-        if not math.isfinite(float(q.sum() + dq.sum())):
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
             raise Stop("non-finite", f"the state became non-finite after t = {t_k:.6g} s", t_k, x0)
         try:
             tau_k, u = pieces.law(t, q + n_q[k], dq + n_dq[k], z, pieces.reference(t))
@@ -166,7 +166,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
             if type(exc) is ValueError and str(exc) != "math domain error":
                 raise
             tau_k = u = np.full(n, np.nan)  # named below
-        if not (math.isfinite(tau_k.sum()) and math.isfinite(u.sum())):
+        if not (np.isfinite(tau_k).all() and np.isfinite(u).all()):
             raise Stop("non-finite", pieces.culprit(t, np.concatenate((q, dq, z))), t_k,
                        np.concatenate((q, dq, z)))
         held_tau[0] = tau_k
@@ -180,7 +180,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
             j += 1
         q, dq, t = _advance(rk4, t, t_end, q, dq, sensor.max_step, tol)
         z = estimate(t_end - t_k)
-    if not math.isfinite(float(X[-1].sum())):
+    if not np.isfinite(X[-1]).all():
         raise Stop("non-finite", f"the state became non-finite after t = {t_k:.6g} s", t_k,
                    np.concatenate((q_k, dq_k, z_k)))
     return t_eval, X, tau_out, watch.nfev

@@ -8,7 +8,6 @@ right-hand side is the fused code of :mod:`armlib.sim.fused`, checked against th
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from functools import partial
@@ -284,7 +283,7 @@ def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, project
                 raise watch.stop("solver", f"{method}: {sol.message}")
             t_grid, X, nfev = sol.t, sol.y.T, int(sol.nfev)
             switches = getattr(sol, "switches", None)
-    if not math.isfinite(X[-1].sum()):  # the solver's own step overflowed
+    if not np.isfinite(X[-1]).all():  # the solver's own step overflowed
         raise watch.stop("non-finite", "the solver returned a non-finite state")
     return t_grid, X, nfev, switches
 
