@@ -135,3 +135,11 @@ def test_a_sampled_loop_with_a_fast_sensor_or_a_short_run_integrates_it(rate, t_
 def test_a_sensor_too_fast_for_the_run_is_refused_before_any_work():
     with pytest.raises(ValueError, match="at most 1e\\+07 samples"):
         simulate(ARM, CTRL, 1.0, [0.0, 0.0], reference=REF, sensor=Sensor(1e308))
+
+
+def test_a_fixed_estimate_with_bounds_has_nothing_to_project():
+    ctrl = AdaptiveTracking(PEND, 1.0, 2.0, [5.0, 5.0, 20.0], a_hat0=[1.0, 0.2, 3.0], adapt=False,
+                            bounds=(LOWER, None))
+    ref = Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.3]])
+    r = simulate(PEND, ctrl, 1.0, [0.0], reference=ref, n_out=11)
+    assert r.z.shape == (11, 0) and np.array_equal(r.a_hat[-1], [1.0, 0.2, 3.0])

@@ -20,12 +20,8 @@ __all__ = ["AdaptiveTracking", "AdaptivePD"]
 
 
 class _SlidingAdaptive:
-    """What the adaptive laws share: q_r, s, the regressor and a^' = -P Y^T s.
-
-    ``bounds = (lower, upper or None)`` asks the simulator to project a^' onto the
-    admissible set (:func:`armlib.laws.projection.project`); it needs a diagonal P and
-    an a_hat0 inside the set. The call returns the nominal update; the simulator projects.
-    """
+    """What the adaptive laws share: q_r, s, the regressor and a^' = -P Y^T s. The call returns
+    the nominal update; with ``bounds`` the simulator projects it (eq:p4-projection)."""
 
     #: the law needs (q_d, q'_d, q''_d): simulate refuses to run it without a reference
     needs_reference = True
@@ -56,18 +52,14 @@ class _SlidingAdaptive:
         for name, v in new.items():
             object.__setattr__(self, name, readonly(v))
 
-    @property
-    def n(self) -> int:
-        return self.model.n
+    n = property(lambda self: self.model.n)
 
     @property
     def z0(self) -> np.ndarray:
         """The initial state: the estimate a^(0) when adapting, else empty (a^ stays a_hat0)."""
         return self.a_hat0.copy() if self.adapt else np.zeros(0)
 
-    @property
-    def gains(self) -> dict:
-        return {name: getattr(self, name) for name in self.gain_names}
+    gains = property(lambda self: {name: getattr(self, name) for name in self.gain_names})
 
     @staticmethod
     def _errors(q, dq, ref, Lambda):
@@ -94,10 +86,8 @@ class _SlidingAdaptive:
 
         Parameters
         ----------
-        q, dq, a_hat : array_like or sympy.Matrix
-            The state and the estimate.
-        ref : tuple
-            (q_d, q'_d, q''_d).
+        q, dq, a_hat, ref
+            The state, the estimate and (q_d, q'_d, q''_d).
         regressor : callable
             ``regressor(q, dq, q'_r, q''_r) -> Y``.
         G : dict
@@ -105,13 +95,7 @@ class _SlidingAdaptive:
 
         Returns
         -------
-        tuple
-            (tau, a^'): the torque and the nominal update -P Y^T s.
-
-        Raises
-        ------
-        ValueError
-            If G lacks a gain.
+        (tau, a^'), a^' the nominal update -P Y^T s; a ValueError if G lacks a gain.
         """
         missing = [name for name in self.gain_names if name not in G]
         if missing:
@@ -175,16 +159,11 @@ class AdaptiveTracking(_SlidingAdaptive):
     ----------
     model
         What the controller knows of the plant: ``n``, ``n_params``, ``regressor``.
-    Lambda, K_D : float, array_like
-        n x n symmetric positive definite (a scalar k means k I, a vector a diagonal).
-    P : float, array_like
-        n_params x n_params symmetric positive definite adaptation gain.
-    a_hat0 : array_like, optional
-        The initial estimate (default zero).
-    adapt : bool
-        False holds a^ at a_hat0 (a fixed-parameter law).
-    bounds : tuple, optional
-        (lower, upper or None): the estimate is projected onto them (eq:p4-projection).
+    Lambda, K_D, P : float or array_like
+        SPD gains, n x n and n_params x n_params (a scalar k means k I, a vector a diagonal).
+    a_hat0, adapt, bounds
+        The initial estimate (default zero); False holds a^ at a_hat0; (lower, upper or None) to
+        project the estimate onto (eq:p4-projection, with a diagonal P and a_hat0 inside).
 
     Raises
     ------

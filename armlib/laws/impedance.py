@@ -111,8 +111,7 @@ def two_spring_law(q, dq, arm, G, gravity: bool = False):
     q, dq : array_like or sympy.Matrix
         The state (real, complex or symbolic).
     arm
-        Gives ``points(q)`` = (x_e, x_2, J_e, J_2), and ``H(q)``, ``g(q)`` where the posture
-        term or ``gravity`` need them.
+        Gives ``points(q)`` = (x_e, x_2, J_e, J_2), and ``H(q)``, ``g(q)`` where needed.
     G : dict
         ``x_ed``, ``x_2d``, ``K_pe``, ``K_de``, ``K_p2``, ``K_d2``; optionally ``K_q``, ``K_n``
         with ``q_0``, ``D_n`` (a term is present when its key is).
@@ -147,17 +146,14 @@ class TwoSpringImpedance:
     Parameters
     ----------
     model : PlanarArm
-        The arm the controller knows: its kinematics, and H, g where the posture term or
-        ``gravity`` need them.
+        The arm the controller knows (kinematics; H and g for the posture term, ``gravity``).
     x_ed, x_2d : array_like
         Constant targets of the end-effector and of joint 2 (length 2).
     K_pe, K_de, K_p2, K_d2 : float or array_like
         2 x 2 SPD (a scalar k means k I, a vector a diagonal).
-    K_q, K_n, D_n : float or array_like, optional
-        n x n SPD: the joint damping, the null-space spring (with its posture ``q_0``) and
-        damper (four-link arms only).
-    gravity : bool
-        Add the model's g(q).
+    K_q, K_n, D_n, q_0, gravity : optional
+        n x n SPD joint damping, null-space spring (with its posture ``q_0``) and damper (four
+        links only); ``gravity=True`` adds the model's g(q).
 
     Raises
     ------
@@ -227,9 +223,7 @@ class TwoSpringImpedance:
         names = ("x_ed", "x_2d", "K_pe", "K_de", "K_p2", "K_d2", "K_q", "K_n", "q_0", "D_n")
         return tuple(k for k in names if getattr(self, k) is not None)
 
-    @property
-    def gains(self) -> dict:
-        return {name: getattr(self, name) for name in self.gain_names}
+    gains = property(lambda self: {name: getattr(self, name) for name in self.gain_names})
 
     # -- the law ----------------------------------------------------------------
     def _law(self, q, dq, arm, G):
@@ -244,9 +238,8 @@ class TwoSpringImpedance:
         return self._law(q, dq, arm, G)
 
     # -- the symbolic form (armlib.sim.protocol) --------------------------------
-    @property
-    def symbolic_key(self):
-        return (type(self), self.n, self.gain_names, self.gravity, _parameters(self.model))
+    symbolic_key = property(lambda self: (type(self), self.n, self.gain_names, self.gravity,
+                                          _parameters(self.model)))
 
     def symbolic_parts(self):
         return [("the controller", self, "symbolic_law", self.symbolic_covers)]

@@ -30,9 +30,7 @@ _RETRIES = 4  # how often a step that stops a component just released is tried a
 
 @dataclass(frozen=True)
 class Switch:
-    """At time ``t`` component ``i`` of the estimate was stopped at its
-    ``bound`` ("lower" or "upper"; ``kind == "hold"``) or released from it
-    (``kind == "release"``)."""
+    """At ``t`` component ``i`` was stopped at (kind "hold") or released from ("release") its ``bound``."""
 
     t: float
     i: int
@@ -65,13 +63,10 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
                     max_switches: int = 100_000) -> ProjectedSolution:
     """Integrate ``y' = fun(t, y)`` with ``y[z_start:z_start + p]`` projected onto the box.
 
-    ``fun`` returns the *nominal* derivative (the unprojected update u in the
-    estimate's components); ``bounds = (lower, upper or None)`` as for
-    :func:`armlib.laws.projection.project`, of length p. ``y0``'s estimate must lie in
-    the box. Components start held where the law stops them at ``t_span[0]``.
-    Output on ``t_eval`` (increasing, within ``t_span``); ``status`` is 0 on
-    success and -1 when the solver failed or more than ``max_switches`` switches
-    were needed (the message says which).
+    ``fun`` returns the nominal derivative; ``bounds = (lower, upper or None)`` as for
+    :func:`armlib.laws.projection.project`, of length p, with y0's estimate inside. Output on
+    ``t_eval``; ``status`` 0 on success, -1 when the solver failed or more than ``max_switches``
+    switches were needed (the message says which).
     """
     cls = _solver_class(method)
     y = np.array(y0, dtype=float)
@@ -217,10 +212,8 @@ class _Lazy:
 def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, U):
     """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None.
 
-    ``A`` and ``U`` hold the estimate and the nominal update at the times
-    ``checks`` (the step's output times, the hinted times and its end); ``U`` has
-    only its last column when no component is held. The switch lies between the
-    first check that shows it and the check before (or t_old).
+    ``A``, ``U``: the estimate and the nominal update at ``checks`` (``U`` only at the end when
+    none is held). The switch lies between the first check that shows it and the one before.
     """
     found = []
     held = held_lo | held_hi
@@ -255,17 +248,13 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
 
 
 def _first_root(g, left, right, xtol=4 * _EPS):
-    """The first time in [left, right] at which g turns negative, where g >= 0 at
-    ``left`` (checked there, or set there by a switch: a value below 0 is rounding)
-    and g < 0 at the check ``right`` that found the switch.
+    """The first time in [left, right] at which g turns negative (g >= 0 at ``left`` up to
+    rounding, g < 0 at the check ``right``).
 
-    g is probed at _PROBES points first, so that of several sign changes the first
-    is taken: a component released at ``left`` may rise and come back, an update
-    turn inward and out again, within one interval. When g is zero at ``left`` and
-    already negative at the first probe, the probes zoom in towards ``left``
-    (_LEVELS times) before the switch is taken to be immediate, at ``left``.
-    ``right`` when no probe is negative (g(right) recomputed differs from the
-    check by rounding).
+    g is probed at _PROBES points first, so that of several sign changes the first is taken;
+    when g is zero at ``left`` and negative at the first probe, the probes zoom in towards
+    ``left`` (_LEVELS times) before the switch is taken to be at ``left``; ``right`` when no
+    probe is negative (g(right) differs from the check by rounding).
     """
     g_left = max(g(left), 0.0)
     hi = right

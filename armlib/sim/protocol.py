@@ -1,25 +1,6 @@
-"""What :func:`armlib.sim.simulate` may ask of the pieces of a loop, written once.
-
-The numeric protocol, which every piece must follow:
-
-* **plant**: ``n`` (its joints) and ``forward(q, dq, tau) -> q''``;
-* **controller**: ``n``, ``z0`` (its state's initial value, empty for none), ``needs_reference``,
-  ``bounds`` (None, or ``(lower, upper or None)``: the simulator then projects the state onto
-  them, eq:p4-projection) and ``__call__(t, q, dq, z, ref) -> (tau, dz)``, dz the nominal update;
-* **reference**: ``n``, ``__call__(t) -> (q_d, q'_d, q''_d)`` and ``evaluate(times)``.
-
-The optional symbolic form, from which :mod:`armlib.sim.fused` generates one right-hand side:
-
-* plant: ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)`` or None;
-* controller: ``symbolic_key`` (hashable: what the code depends on besides the values),
-  ``symbolic_law(q, dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()``
-  (the numbers ``inputs`` stand for) and ``symbolic_parts()``: (label, piece, name of its symbolic
-  method, the numeric methods that form stands for) for the controller and its own pieces;
-* reference: the sympy columns ``q_d``, ``dq_d``, ``ddq_d`` in ``armlib.models.trajectory.t``.
-
-A piece is fused only if no subclass overrides a numeric method its symbolic form stands for:
-each must be the one of the class that declares the form, or of armlib's own class it derives from.
-"""
+"""The protocol between :func:`armlib.sim.simulate` and the pieces of a loop, written once
+(:class:`GenericLoop` says what each piece must provide, :func:`overridden` when a symbolic form
+may stand for it), and the generic loop that calls the pieces one by one."""
 
 from __future__ import annotations
 
@@ -72,15 +53,32 @@ def _value(what, v, shape, like, t, finite=False, owner=""):
 
 
 class GenericLoop:
-    """The generic loop: plant, controller, reference and disturbance called one by one, what
-    each returns checked on every call (shape, real; finiteness by the Watch)."""
+    """The loop's pieces called one by one, what each returns checked on every call (shape, real;
+    finiteness by the Watch, or here with ``finite``). What simulate asks of each piece:
+
+    * plant: ``n`` (joints) and ``forward(q, dq, tau) -> q''``;
+    * controller: ``n``, ``z0`` (its state's initial value, empty for none), ``needs_reference``,
+      ``bounds`` (None or (lower, upper or None): the simulator projects the state onto them,
+      eq:p4-projection) and ``__call__(t, q, dq, z, ref) -> (tau, dz)``, dz the nominal update;
+    * reference: ``n``, ``__call__(t) -> (q_d, q'_d, q''_d)`` and ``evaluate(times)``;
+    * disturbance: ``disturbance(t, q, dq) -> torque``.
+
+    The optional symbolic form, from which :mod:`armlib.sim.fused` generates one right-hand side:
+
+    * plant: ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)``;
+    * controller: ``symbolic_key`` (what the code depends on besides the values),
+      ``symbolic_law(q, dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()``
+      (the numbers ``inputs`` stand for) and ``symbolic_parts()``, (label, piece, its symbolic
+      method, the numeric methods it stands for) of the controller and its own pieces;
+    * reference: the sympy columns ``q_d``, ``dq_d``, ``ddq_d`` in ``armlib.models.trajectory.t``.
+    """
 
     def __init__(self, n, nz, plant, controller, ref_at, disturbance, limit):
         self.n, self.nz, self.plant, self.controller = n, nz, plant, controller
         self.ref_at, self.disturbance, self.limit = ref_at, disturbance, limit
         # armlib's own pieces run quietly (their values are checked); a user's warn as they would
-        self.quiet = {name: _armlib(piece) for name, piece in
-                      (("plant", plant), ("controller", controller), ("reference", ref_at))}
+        self.quiet = {name: _armlib(piece) for name, piece in (("plant", plant), ("controller", controller))}
+        self.rhs, self.what = self.evaluate, ""
 
     def reference(self, t, finite=False):
         ref = self.ref_at(t)
@@ -122,49 +120,42 @@ class GenericLoop:
             ddq = self.plant.forward(q, dq, tau)
         return _value("the plant's q''", ddq, (self.n,), "one per joint", t, finite, "plant")
 
-    def rhs(self, t, x):
+    def evaluate(self, t, x, finite=False):
+        """x' at (t, x); ``finite``: a non-finite value is a ValueError too (``what`` says whose)."""
         n = self.n
         q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
-        tau, dz = self.law(t, q, dq, z, self.reference(t))
-        return np.concatenate((dq, self.accel(t, q, dq, tau + self.push(t, q, dq)), dz))
+        self.what = "reference"
+        ref = self.reference(t, finite)
+        self.what = "controller"
+        tau, dz = self.law(t, q, dq, z, ref, finite)
+        self.what = "disturbance"
+        tau = tau + self.push(t, q, dq, finite)
+        self.what = "plant"
+        return np.concatenate((dq, self.accel(t, q, dq, tau, finite), dz))
 
     def torque(self, t, x):
         n = self.n
         return self.law(t, x[:n], x[n:2 * n], x[2 * n:], self.reference(t))[0]
 
     def probe(self, x0):
-        """The pieces at t = 0, each checked finite: a bad one is a ValueError before any work."""
-        n = self.n
-        q, dq, z = x0[:n].copy(), x0[n:2 * n].copy(), x0[2 * n:].copy()
-        ref = self.reference(0.0, True)
+        """The loop at t = 0, every value checked finite: a bad one is a ValueError before any work."""
         try:
-            with np.errstate(all="ignore"):
-                tau, _ = self.law(0.0, q, dq, z, ref, True)
+            self.evaluate(0.0, x0.copy(), True)
         except TypeError as exc:
-            if ref is None:
+            if self.what == "controller" and self.ref_at(0.0) is None:
                 raise ValueError(f"the controller fails with reference=None ({exc}): does it track a "
                                  "reference? Pass reference=") from exc
             raise
-        with np.errstate(all="ignore"):
-            self.push(0.0, q, dq, True)
 
     def culprit(self, t, x) -> str:
         """Which piece is not finite (or raises) at (t, x), as a phrase."""
         if not np.all(np.isfinite(x)):
             return f"at t = {t:.6g} s the state itself is not finite"
-        n, what = self.n, "reference"
-        q, dq, z = x[:n], x[n:2 * n], x[2 * n:]
         try:
-            with np.errstate(all="ignore"):
-                ref = self.reference(t, True)
-                what = "controller"
-                tau, _ = self.law(t, q, dq, z, ref, True)
-                what = "disturbance"
-                tau = tau + self.push(t, q, dq, True)
-                what = "plant"
-                self.accel(t, q, dq, tau, True)
+            with np.errstate(all="ignore"):  # (run again only to say which piece)
+                self.evaluate(t, x, True)
         except Exception as exc:
             if type(exc) is ValueError and str(exc) != "math domain error":
                 return f"at t = {t:.6g} s {exc}"
-            return f"at t = {t:.6g} s the {what} raised {type(exc).__name__}: {exc}"
+            return f"at t = {t:.6g} s the {self.what} raised {type(exc).__name__}: {exc}"
         return f"at t = {t:.6g} s the loop is not finite though each piece is (an overflow in the fused code?)"

@@ -35,11 +35,9 @@ MXSTEP = 50000
 
 @dataclass
 class SimResult:
-    """Trajectories on the output grid (time along axis 0), the pieces, and which loop ran.
-
-    ``loop`` is ``"fused"``, ``"generic"`` or ``"sampled"``; ``extra`` holds ``"fused"`` (bool),
-    ``"why_generic"`` (why a continuous run did not fuse, or None), ``"method"``, and
-    ``"switches"`` of a projected run or ``"sensor"`` of a sampled one."""
+    """Trajectories on the output grid (time along axis 0), the pieces, and ``loop``: which ran
+    ("fused", "generic", "sampled"); ``extra`` holds "fused", "why_generic", "method", and the
+    "switches" of a projected run or the "sensor" of a sampled one."""
 
     t: np.ndarray
     q: np.ndarray
@@ -85,32 +83,29 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
     Parameters
     ----------
     plant, controller, reference
-        The pieces (:mod:`armlib.sim.protocol`); ``reference=None`` passes ``ref = None``.
+        The pieces (:mod:`armlib.sim.protocol`); without a reference the controller gets ``ref=None``.
     t_final : float
         The end of the run [s], positive.
     q0, dq0 : array_like
         The initial state (dq0 default zero); z starts at ``controller.z0``.
-    n_out : int, optional
-        Evenly spaced output points, 2 to 1e6 (default 1001); not together with ``t_eval``.
-    t_eval : array_like, optional
-        1 to 1e6 strictly increasing output times in [0, t_final] (the last may exceed
-        t_final by a few ulp).
+    n_out, t_eval
+        Output on ``n_out`` evenly spaced points (2 to 1e6, default 1001) or at the 1 to 1e6
+        increasing times ``t_eval`` in [0, t_final] (the last may exceed it by a few ulp); not both.
     method : str, optional
-        One of :data:`METHODS`; default odeint, or DOP853 for a controller with ``bounds``
-        (whose switching is located as events, :mod:`armlib.sim.events`).
+        One of :data:`METHODS`; default odeint, or DOP853 for a controller with ``bounds``.
     rtol, atol, max_step : float
         rtol in [2.2e-14, 0.1]; atol in (0, 0.1], a scalar or one per state; max_step > 0 or inf.
     disturbance : callable, optional
         ``disturbance(t, q, dq) -> torque``, added at the plant only.
     tau_max : float or array_like, optional
-        Actuator saturation (:class:`armlib.sim.sampled.TorqueLimit`); ``tau`` is then applied.
+        Actuator saturation (:class:`armlib.sim.sampled.TorqueLimit`): ``tau`` is then the applied torque.
     sensor : Sensor, optional
-        A sampled, noisy loop (:func:`armlib.sim.sampled.run_sampled`); ``method`` must be None.
+        A sampled, noisy loop (:mod:`armlib.sim.sampled`); ``method`` must be None.
     fused : bool
         False forces the generic loop, which the fused code is checked against.
     max_nfev, max_seconds
-        The work cap over the whole call: evaluations of the right-hand side (four per RK4
-        step in a sampled loop, one per output point for the torques) and wall time.
+        The work cap over the whole call: right-hand sides (four per RK4 step in a sampled
+        loop, one per output point for the torques) and wall time.
 
     Returns
     -------
@@ -119,11 +114,11 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
     Raises
     ------
     ValueError
-        For a bad argument, or a piece that returns a value of the wrong shape or kind
-        (named, with the time and what was expected).
+        For a bad argument, or a piece that returns a value of the wrong shape or kind (named,
+        with the time and what was expected).
     SimulationError
-        When the run stops before t_final (work cap, blow-up, a non-finite value, the solver
-        gives up), or the fused code disagrees with the generic loop.
+        When the run stops before t_final (work cap, blow-up, a non-finite value, the solver gives
+        up) or the fused code disagrees with the generic loop.
     """
     n, z0 = _check_pieces(plant, controller, reference, disturbance)
     nz = z0.shape[0]
@@ -208,9 +203,9 @@ def _check_pieces(plant, controller, reference, disturbance):
         raise ValueError(f"disturbance must be callable as disturbance(t, q, dq), got {disturbance!r}")
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
     nz = z0.shape[0]
-    bounds = getattr(controller, "bounds", None)
-    if bounds is not None and not (isinstance(bounds, tuple) and len(bounds) == 2 and nz
-                                   and np.shape(bounds[0]) == (nz,)):
+    bounds = getattr(controller, "bounds", None)  # (it bounds the state: none, nothing to project)
+    if bounds is not None and nz and not (isinstance(bounds, tuple) and len(bounds) == 2
+                                          and np.shape(bounds[0]) == (nz,)):
         raise ValueError(f"controller.bounds must be None or (lower, upper or None) of z0's length {nz}, "
                          f"got {bounds!r}")
     return int(n), z0
@@ -259,10 +254,8 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
 
 
 def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, projected):
-    """(t, X, nfev, switches) on t_eval from the solver, or :class:`Stop` saying why it
-    stopped. ``projected = (z_start, bounds)``: the estimate x[z_start:] is projected onto
-    the bounds, its switching located by :func:`armlib.sim.events.solve_projected`
-    (``switches`` lists them); None: no projection (``switches`` is None)."""
+    """(t, X, nfev, switches) on t_eval, or a :class:`Stop`. ``projected = (z_start, bounds)``
+    projects x[z_start:] (:func:`armlib.sim.events.solve_projected`, which lists the switches)."""
     switches = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ODEintWarning)  # its message becomes the SimulationError
@@ -272,13 +265,8 @@ def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, project
         else:
             ivp = solve_ivp if projected is None else partial(
                 events.solve_projected, z_start=projected[0], bounds=projected[1])
-            try:
-                sol = ivp(watch.rhs, (0.0, t_final), x0, method=method, t_eval=t_eval,
-                          rtol=rtol, atol=atol, max_step=max_step)
-            except ValueError as exc:  # BDF and Radau factor a Jacobian that a NaN has reached
-                if str(exc) != "array must not contain infs or NaNs":
-                    raise
-                raise watch.stop("non-finite", f"{method}: {exc}") from exc
+            sol = ivp(watch.rhs, (0.0, t_final), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                      max_step=max_step)
             if sol.status != 0 or sol.t.shape[0] != t_eval.shape[0]:
                 raise watch.stop("solver", f"{method}: {sol.message}")
             t_grid, X, nfev = sol.t, sol.y.T, int(sol.nfev)
@@ -308,10 +296,9 @@ def _odeint(watch, x0, t_eval, rtol, atol, max_step):
 
 
 def _check_fused(loop, pieces, reference, x0, t_final):
-    """The fused right-hand side must equal the generic loop at three states; a SimulationError
+    """The fused right-hand side must equal the generic loop at three states, or a SimulationError
     names the piece whose symbolic form disagrees with its numeric one."""
-    rng = np.random.default_rng(0)
-    n = pieces.n
+    rng, n = np.random.default_rng(0), pieces.n
     for t in (0.0, 0.37 * t_final, 0.81 * t_final):
         x = x0 if t == 0.0 else x0 + 0.1 * rng.standard_normal(x0.shape)
         with np.errstate(all="ignore"):
@@ -322,10 +309,9 @@ def _check_fused(loop, pieces, reference, x0, t_final):
         if reference is not None and not np.allclose(np.concatenate(reference_code(reference)(t)),
                                                      np.concatenate(reference(t)), rtol=1e-9, atol=1e-12):
             which = "the reference (q_d and its call)"
-        elif not np.allclose(loop.tau(np.array([t]), x[None, :])[0], pieces.torque(t, x), rtol=1e-9, atol=1e-9):
+        elif not (np.allclose(loop.tau(np.array([t]), x[None, :])[0], pieces.torque(t, x), rtol=1e-9, atol=1e-9)
+                  and np.allclose(a[2 * n:], b[2 * n:], rtol=1e-9, atol=1e-9)):
             which = "the controller (symbolic_law and its call)"
-        elif not np.allclose(a[2 * n:], b[2 * n:], rtol=1e-9, atol=1e-9):
-            which = "the controller's update (symbolic_law and its call)"
         raise SimulationError(0.0, t_final, f"the fused code disagrees with the generic loop at t = {t:.6g} s "
                               f"in {which}: {a} against {b}; pass fused=False to run the generic loop",
                               "self-check", x[:n], x[n:2 * n])
