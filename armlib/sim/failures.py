@@ -39,6 +39,11 @@ class SimulationError(RuntimeError):
         super().__init__(f"simulation stopped at t = {t_reached:.6g} s of {t_final:.6g} s: {message}")
 
 
+def arithmetic(exc) -> bool:
+    """Whether ``exc`` is an arithmetic failure of a piece (not its own check of its input)."""
+    return isinstance(exc, ArithmeticError) or (type(exc) is ValueError and str(exc) == "math domain error")
+
+
 class Stop(Exception):
     """Ends an integration: why (``reason``, ``detail``), the last time ``t`` with a finite
     derivative, and the state ``x`` where it stopped (None: unknown)."""
@@ -71,13 +76,11 @@ class Watch:
                 check_at = min(max_nfev + 1, self.nfev + self.CHECK_EVERY)
             try:
                 d = f(t, x)
-            except ArithmeticError as exc:
-                raise self.stop("non-finite", f"raised {type(exc).__name__}: {exc}", t, x, True) from exc
-            except ValueError as exc:
-                if str(exc) != "math domain error":  # a piece's own check: the caller sees it as it is
+            except (ArithmeticError, ValueError) as exc:
+                if not arithmetic(exc):  # a piece's own check: the caller sees it as it is
                     exc.add_note(f"(raised in simulate's right-hand side at t = {t:.6g} s)")
                     raise
-                raise self.stop("non-finite", f"raised ValueError: {exc}", t, x, True) from exc
+                raise self.stop("non-finite", f"raised {type(exc).__name__}: {exc}", t, x, True) from exc
             if not (math.isfinite(sum(d)) if type(d) is list else np.isfinite(d).all()):
                 what = None if bad is None else bad(t, np.array(x, dtype=float))
                 raise self.stop("non-finite", what or f"the right-hand side is not finite: {list(d)}", t, x)
@@ -118,8 +121,8 @@ def report(stop, t_final, method, ref_at, x0, n) -> SimulationError:
     with np.errstate(all="ignore"):
         size_q, size_dq = np.linalg.norm(q - q_d), np.linalg.norm(dq - dq_d)
         ref_q, ref_dq = np.linalg.norm(q_d), np.linalg.norm(dq_d)
+        size = f"|q| = {np.linalg.norm(q):.3g} rad, |q'| = {np.linalg.norm(dq):.3g} rad/s at t = {t_ok:.6g} s"
     big = not (size_q <= BLOW_UP[0] and size_dq <= BLOW_UP[1])
-    size = f"|q| = {np.linalg.norm(q):.3g} rad, |q'| = {np.linalg.norm(dq):.3g} rad/s at t = {t_ok:.6g} s"
     if tracked and not (ref_q <= LARGE_REFERENCE[0] and ref_dq <= LARGE_REFERENCE[1]):
         # a reference singular between two output times (1/(t - 0.5), tan t) passes simulate's check
         size += (f", where the reference is at |q_d| = {ref_q:.3g} rad, |q'_d| = {ref_dq:.3g} rad/s "

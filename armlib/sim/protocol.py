@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import real_array
+from .failures import arithmetic
 
 __all__ = ["PLANT", "REFERENCE", "overridden", "GenericLoop"]
 
@@ -155,7 +156,7 @@ class GenericLoop:
             with np.errstate(all="ignore"):  # (run again only to say which piece)
                 self.evaluate(t, x, True)
         except Exception as exc:
-            if type(exc) is ValueError and str(exc) != "math domain error":
+            if type(exc) is ValueError and not arithmetic(exc):
                 return f"at t = {t:.6g} s {exc}"
             return f"at t = {t:.6g} s the {self.what} raised {type(exc).__name__}: {exc}"
         return f"at t = {t:.6g} s the loop is not finite though each piece is (an overflow in the fused code?)"

@@ -16,7 +16,7 @@ import numpy as np
 from .._checks import integer, positive_scalar, positive_vector, real_array
 from ..laws.frozen import readonly, value
 from ..laws.projection import held
-from .failures import Stop
+from .failures import Stop, arithmetic
 
 __all__ = ["TorqueLimit", "Sensor", "run_sampled", "MAX_SAMPLES"]
 
@@ -128,7 +128,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
         try:
             a = pieces.accel(t, q, dq, held_tau[0] + pieces.push(t, q, dq))
         except (ArithmeticError, ValueError) as exc:
-            if type(exc) is ValueError and str(exc) != "math domain error":
+            if not arithmetic(exc):
                 raise
             a = np.full(n, np.nan)  # named below
         if not np.isfinite(a).all():
@@ -163,7 +163,7 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
         try:
             tau_k, u = pieces.law(t, q + n_q[k], dq + n_dq[k], z, pieces.reference(t))
         except (ArithmeticError, ValueError) as exc:
-            if type(exc) is ValueError and str(exc) != "math domain error":
+            if not arithmetic(exc):
                 raise
             tau_k = u = np.full(n, np.nan)  # named below
         if not (np.isfinite(tau_k).all() and np.isfinite(u).all()):

@@ -303,8 +303,8 @@ def _check_fused(loop, pieces, reference, x0, t_final):
         x = x0 if t == 0.0 else x0 + 0.1 * rng.standard_normal(x0.shape)
         with np.errstate(all="ignore"):
             a, b = np.asarray(loop.rhs(t, x), float), pieces.rhs(t, x)
-        if np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
-            continue
+        if not np.isfinite(b).all() or np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(b).max())):
+            continue  # (a loop not finite there is the run's to report)
         which = "the plant (symbolic_forward and forward)"
         if reference is not None and not np.allclose(np.concatenate(reference_code(reference)(t)),
                                                      np.concatenate(reference(t)), rtol=1e-9, atol=1e-12):
