@@ -255,3 +255,24 @@ def test_model_checks():
         ctrl.linearisation([0.0, 0.0])
     with pytest.raises(ValueError, match="dq"):
         ctrl.forces(Q_STAR, [0.0])
+
+
+@pytest.mark.parametrize("Q, match", [
+    (np.full((3, 4), 1j), "real number"), (np.ones((3, 4), dtype=bool), "real number"),
+    ([[0.1, 0.2, 0.3]], r"shape \(N, 4\)"), ([[np.nan, 0.0, 0.0, 0.0]], "finite"),
+])
+def test_trajectory_helpers_take_only_real_joint_trajectories(Q, match):
+    ctrl = TwoSpringImpedance(ARM, X_E, X_2, **GAINS)
+    for measure in (ctrl.task_errors, lambda Q_: ctrl.V(Q_, Q_), lambda Q_: ctrl.V_dot(Q_, Q_)):
+        with pytest.raises(ValueError, match=match):
+            measure(Q)
+
+
+def test_linearisation_where_the_posture_projector_is_singular_is_refused():
+    ctrl = TwoSpringImpedance(ARM, X_E, X_2, **GAINS, **POSTURE)
+    straight = np.array([0.9, 0.0, 0.0, 0.0])         # links 2 to 4 and the tip in one line
+    assert np.linalg.norm(self_motion_direction(ARM.jacobian(straight, 4))) < 1e-12
+    with pytest.raises(ValueError, match="links 2 to 4 are in line"):
+        ctrl.linearisation(straight)
+    K, D = ctrl.linearisation(Q_STAR)                 # and where it is not singular, finite
+    assert np.isfinite(K).all() and np.isfinite(D).all()

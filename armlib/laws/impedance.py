@@ -319,6 +319,8 @@ class TwoSpringImpedance:
         projector is singular where links 2 to 4 and the tip are in one line).
         """
         q_eq = vector("q_eq", q_eq, self.n)
+        if self.K_n is not None or self.D_n is not None:
+            self.self_motion(q_eq)  # the posture term's projector: a ValueError where it is singular
         arm, G, h = self._num, self.gains, 1e-30
         with np.errstate(all="ignore"):
             zero = np.zeros(self.n, dtype=complex)
