@@ -99,10 +99,10 @@ def test_fused_torque_equals_the_generic_loop(name, plant, ctrl, rng):
     q0 = Q_STAR + np.array([-0.3, 0.2, -0.2, 0.3])
     fused = simulate(plant, ctrl, 2.0, q0, n_out=201, rtol=1e-10, atol=1e-12)
     generic = simulate(plant, ctrl, 2.0, q0, n_out=201, rtol=1e-10, atol=1e-12, fused=False)
-    assert fused.extra["fused"] and not generic.extra["fused"]
+    assert (fused.loop, generic.loop) == ("fused", "generic")
     np.testing.assert_allclose(fused.q, generic.q, atol=1e-8)
     np.testing.assert_allclose(fused.tau, generic.tau, rtol=1e-7, atol=1e-7)
-    loop = compile_closed_loop(plant, ctrl, None)
+    loop, _ = compile_closed_loop(plant, ctrl, None)
     for _ in range(5):
         x = np.concatenate((Q_STAR + rng.normal(size=4), rng.normal(size=4)))
         tau, _ = ctrl(0.0, x[:4], x[4:], ctrl.z0, None)
@@ -111,15 +111,18 @@ def test_fused_torque_equals_the_generic_loop(name, plant, ctrl, rng):
         np.testing.assert_allclose(loop.tau(np.zeros(1), x[None, :])[0], tau, rtol=1e-11, atol=1e-11)
 
 
-def test_a_subclass_that_overrides_call_or_a_reference_is_not_fused():
+def test_a_subclass_that_overrides_call_is_not_fused():
     class Leaky(TwoSpringImpedance):
         def __call__(self, t, q, dq, z, ref):
             tau, z = super().__call__(t, q, dq, z, ref)
             return tau - 0.1 * dq, z
 
     ctrl = Leaky(ARM, X_E, X_2, **GAINS)
-    assert compile_closed_loop(ARM, ctrl, None) is None
-    assert not simulate(ARM, ctrl, 0.1, Q_STAR, n_out=3).extra["fused"]
+    assert compile_closed_loop(ARM, ctrl, None)[0] is None
+    r = simulate(ARM, ctrl, 0.5, Q_STAR + 0.1, n_out=3)
+    assert r.loop == "generic" and "__call__" in r.extra["why_generic"]
+    plain = simulate(ARM, TwoSpringImpedance(ARM, X_E, X_2, **GAINS), 0.5, Q_STAR + 0.1, n_out=3)
+    assert np.abs(plain.dq - r.dq).max() > 1e-4
 
 
 def test_the_posture_term_lives_in_the_null_space(rng):
@@ -252,3 +255,24 @@ def test_model_checks():
         ctrl.linearisation([0.0, 0.0])
     with pytest.raises(ValueError, match="dq"):
         ctrl.forces(Q_STAR, [0.0])
+
+
+@pytest.mark.parametrize("Q, match", [
+    (np.full((3, 4), 1j), "real number"), (np.ones((3, 4), dtype=bool), "real number"),
+    ([[0.1, 0.2, 0.3]], r"shape \(N, 4\)"), ([[np.nan, 0.0, 0.0, 0.0]], "finite"),
+])
+def test_trajectory_helpers_take_only_real_joint_trajectories(Q, match):
+    ctrl = TwoSpringImpedance(ARM, X_E, X_2, **GAINS)
+    for measure in (ctrl.task_errors, lambda Q_: ctrl.V(Q_, Q_), lambda Q_: ctrl.V_dot(Q_, Q_)):
+        with pytest.raises(ValueError, match=match):
+            measure(Q)
+
+
+def test_linearisation_where_the_posture_projector_is_singular_is_refused():
+    ctrl = TwoSpringImpedance(ARM, X_E, X_2, **GAINS, **POSTURE)
+    straight = np.array([0.9, 0.0, 0.0, 0.0])         # links 2 to 4 and the tip in one line
+    assert np.linalg.norm(self_motion_direction(ARM.jacobian(straight, 4))) < 1e-12
+    with pytest.raises(ValueError, match="links 2 to 4 are in line"):
+        ctrl.linearisation(straight)
+    K, D = ctrl.linearisation(Q_STAR)                 # and where it is not singular, finite
+    assert np.isfinite(K).all() and np.isfinite(D).all()
