@@ -11,7 +11,7 @@ import reprlib
 import numpy as np
 
 __all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar",
-           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned", "value", "derive"]
+           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned", "value", "derive", "readonly"]
 
 
 def real_array(name: str, x) -> np.ndarray:
@@ -177,6 +177,15 @@ def value(cls):
     cls.__setattr__ = cls.__delattr__ = _refuse
     cls.__reduce__ = lambda self: (functools.partial(type(self), **_arguments(self)), ())
     return cls
+
+
+def readonly(arr):
+    """A read-only copy of the array ``arr`` (anything else as it is): no entry can change under a check."""
+    if not isinstance(arr, np.ndarray):
+        return arr
+    arr = np.array(arr)
+    arr.flags.writeable = False
+    return arr
 
 
 def derive(obj, **attrs) -> None:

@@ -11,9 +11,8 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .._checks import flag, spd_matrix, vector
+from .._checks import flag, readonly, spd_matrix, value, vector
 from ..models.symbolic import matrix_symbols
-from .frozen import readonly, value
 from .projection import check_bounds, excursion
 
 __all__ = ["AdaptiveTracking", "AdaptivePD"]

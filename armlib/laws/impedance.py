@@ -19,8 +19,7 @@ import sympy as sp
 
 from ..models import symbolic
 from ..models.symbolic import matrix_symbols, vector_symbols
-from .._checks import flag, real_array, spd_matrix, vector
-from .frozen import readonly, value
+from .._checks import flag, readonly, real_array, spd_matrix, value, vector
 
 __all__ = ["TwoSpringImpedance", "self_motion_direction", "two_spring_law"]
 

@@ -13,8 +13,7 @@ import math
 
 import numpy as np
 
-from .._checks import integer, positive_scalar, positive_vector, real_array
-from ..laws.frozen import readonly, value
+from .._checks import integer, positive_scalar, positive_vector, readonly, real_array, value
 from ..laws.projection import held
 from .failures import Stop, arithmetic
 
