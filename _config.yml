@@ -40,12 +40,15 @@ sphinx:
   local_extensions:
     offline_pages: book/_ext  # de-duplicated scripts, no CDN stylesheet from to_jshtml
     static_panels: book/_ext  # the gain-slider panels' precomputed frames (armlib.notebook.frames)
+    media: book/_ext  # text for one medium, alt text, SVG figures, book-source.zip, the footer
   config:
     html_context:
       default_mode: light  # without it sphinx-book-theme logs "invalid theme mode"
     html_static_path: [book/_static]
-    html_css_files: [armlib.css, print.css]  # compact checks; the print layout (make pdf; a reader's own print too)
-    html_js_files: [print.js]
+    html_css_files: [armlib.css, print.css]  # compact checks, a phone's layout; the print layout (make pdf; a reader's own print too)
+    html_js_files: [armlib.js, print.js]  # equations that scroll, the problem box on a phone, contents, full-size figures
+    html_use_index: false       # no index entries: no empty Index page
+    html_domain_indices: false  # no Proof Index of raw labels
     # Self-contained pages: myst-nb would add require.js and the ipywidgets
     # embed manager from a CDN to every page whose notebook carries widget
     # state. No widget JS is loaded: a gain-slider panel's output carries,
@@ -53,8 +56,9 @@ sphinx:
     # precomputed frames (armlib.notebook.frames, made during this build only), and the
     # widget view is taken out of the HTML ranking so that the page shows it.
     nb_ipywidgets_js: {}
-    nb_mime_priority_overrides:
+    nb_mime_priority_overrides:  # the HTML pages and the single page the PDF is printed from
       - ["html", "application/vnd.jupyter.widget-view+json", null]
+      - ["singlehtml", "application/vnd.jupyter.widget-view+json", null]
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     bibtex_reference_style: author_year

@@ -1,0 +1,203 @@
+"""The book on every medium: text for one medium, alt text, figures, downloads, footer.
+
+* Markdown (pages and notebook cells): ``<!-- only html: X -->`` becomes X on the
+  site's pages only, ``<!-- only print: X -->`` X in the PDF only (JupyterLab shows
+  neither: they are comments there); ``<span class="armlib-screen-only">X</span>``
+  is on screen (site and JupyterLab), not on paper; ``<span class="armlib-notebook-only">X</span>``
+  is in JupyterLab only (the book drops it; a Markdown cell tagged remove-cell does so too).
+* Every image gets alt text: its figure caption's first sentence, else the nearest text before it.
+* The book's kernels draw inline figures as SVG (IPYTHONDIR, ``ipython_kernel_config.py``).
+* The site holds ``book-source.zip`` (README, requirements, armlib, notebooks); each chapter's download
+  menu and downloaded notebook say how to run it; the footer gives the build date and commit.
+"""
+
+from __future__ import annotations
+
+import datetime
+import html
+import json
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import zipfile
+
+from docutils import nodes
+from sphinx.application import Sphinx
+
+HERE = pathlib.Path(__file__).parent
+ZIP = "book-source.zip"
+ZIP_PATHS = ("README.md", "requirements.txt", "pyproject.toml", "references.bib", "armlib", "notebooks", "lab")
+_ONLY = re.compile(r"<!--\s*only (html|print):\s*(.*?)\s*-->", re.S)
+_NOTEBOOK_ONLY = re.compile(r'<span class="armlib-notebook-only">.*?</span>', re.S)
+_CLASS = {"html": "armlib-html-only", "print": "armlib-print-only"}
+RUN_NOTE = ("To run this notebook you need armlib, the book's Python package: download "
+            f"`{ZIP}` from the book's site (the chapter's download menu), unzip it, and run "
+            "`pip install -r requirements.txt && pip install -e .` in its folder; then open the "
+            "notebook from `notebooks/` there.")
+
+
+def _media_markdown(text: str) -> str:
+    text = _ONLY.sub(lambda m: f'<span class="{_CLASS[m.group(1)]}">{m.group(2)}</span>', text)
+    return _NOTEBOOK_ONLY.sub("", text)
+
+
+def _source_read(app: Sphinx, docname, source):
+    if app.env.doc2path(docname).endswith(".ipynb"):
+        nb = json.loads(source[0])
+        for cell in nb.get("cells", []):
+            if cell.get("cell_type") == "markdown":
+                text = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
+                cell["source"] = _media_markdown(text)
+        source[0] = json.dumps(nb, ensure_ascii=False)
+    else:
+        source[0] = _media_markdown(source[0])
+
+
+_TEX = [(r"\\(?:hat|widehat)\s*\{?([A-Za-z]+)\}?", "\\1\u0302"), (r"\\tilde\s*\{?([A-Za-z])\}?", "\\1\u0303"),
+        (r"\\dot\s*\{?([A-Za-z])\}?", "\\1\u0307"), (r"\^\\mathsf\{T\}|\^T\b|\^\\top", "\u1d40"),
+        (r"\^\{?\\star\}?|\\star", "*"), (r"\\le\b", "\u2264"), (r"\\ge\b", "\u2265"), (r"\\Omega", "\u03a9"),
+        (r"\\Lambda", "\u039b"), (r"\\tau", "\u03c4"), (r"\\pi", "\u03c0"), (r"\\sin", "sin"),
+        (r"\\max", "max"), (r"\\tfrac12", "1/2"), (r"\\(?:mathrm|mathsf|text)\{([^}]*)\}", "\\1"),
+        (r"_\{([^{}]*)\}|_", "\\1"), (r"\\[A-Za-z]+", ""), (r"[{}]", ""), (r"\s+", " ")]
+
+
+def readable(text: str) -> str:
+    """LaTeX left in a caption's text as plain Unicode (a screen reader reads it aloud)."""
+    for pattern, repl in _TEX:
+        text = re.sub(pattern, repl, text)
+    return text.strip()
+
+
+def first_sentence(text: str, limit: int = 200) -> str:
+    text = readable(text)
+    m = re.search(r"(?<=[^\s.])\.(?=\s+[A-Z(]|$)", text)
+    out = text[:m.start() + 1] if m else text
+    return out if len(out) <= limit else out[:limit].rsplit(" ", 1)[0] + "\u2026"
+
+
+def _alt_text(app: Sphinx, doctree, docname):
+    last = None   # the last paragraph before the node, in document order
+    for node in doctree.findall(lambda n: isinstance(n, (nodes.paragraph, nodes.image))):
+        if isinstance(node, nodes.paragraph):
+            if not isinstance(node.parent, nodes.caption):
+                last = node
+            continue
+        if node.get("alt") and not re.search(r"[/\\]|\.(png|svg|jpe?g|webp|gif)$", node["alt"]):
+            continue
+        figure = node.parent if isinstance(node.parent, nodes.figure) else None
+        caption = next(iter(figure.findall(nodes.caption)), None) if figure else None
+        if caption is not None and caption.astext().strip():
+            node["alt"] = first_sentence(caption.astext())
+        else:
+            node["alt"] = ("Figure: " + first_sentence(last.astext())) if last else "Figure"
+
+
+KERNEL_CONFIG = "ipython_kernel_config.py"
+
+
+def _book_kernels(app: Sphinx):
+    """The book's kernels draw inline figures as SVG: their IPYTHONDIR holds that config."""
+    if app.builder.format != "html":
+        return
+    profile = pathlib.Path(app.outdir).parent / "ipython" / "profile_default"
+    profile.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(HERE / KERNEL_CONFIG, profile / KERNEL_CONFIG)
+    os.environ["IPYTHONDIR"] = str(profile.parent)
+
+
+def _version(srcdir: pathlib.Path) -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(srcdir), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+    except OSError:
+        return ""
+    return out.stdout.strip() if out.returncode == 0 else ""
+
+
+# what Jupyter Book puts in repository_url when _config.yml names no repository
+JB_DEFAULT_REPOSITORY = "https://github.com/executablebooks/jupyter-book"
+
+
+def _footer(app: Sphinx, config):
+    stamp = os.environ.get("SOURCE_DATE_EPOCH")
+    day = (datetime.datetime.fromtimestamp(int(stamp), datetime.timezone.utc) if stamp
+           else datetime.datetime.now(datetime.timezone.utc)).strftime("%Y-%m-%d")
+    parts = [f"Built {day}"]
+    commit = _version(pathlib.Path(app.srcdir))
+    if commit:
+        parts.append(f"from commit <code>{commit}</code>")
+    text = " ".join(parts) + "."
+    repo = (config.html_theme_options or {}).get("repository_url")
+    if repo and repo.rstrip("/") != JB_DEFAULT_REPOSITORY:
+        text += f' Found an error? <a href="{repo.rstrip("/")}/issues">Report it</a>.'
+    else:
+        text += " Found an error? Tell the authors (no public repository is configured yet)."
+    config.html_theme_options["extra_footer"] = f'<p class="armlib-footer">{text}</p>'
+
+
+def _download_menu(app: Sphinx, pagename, templatename, context, doctree):
+    if context.get("page_source_suffix") != ".ipynb":
+        return
+    for group in context.get("header_buttons", []):
+        if group.get("label") == "download-buttons":
+            group["buttons"].insert(1, {
+                "type": "link", "url": context["pathto"](ZIP, 1), "text": "armlib .zip",
+                "tooltip": "The book's source with armlib, which the notebook needs: "
+                           "unzip, pip install -e . (see its README)",
+                "icon": "fas fa-file-zipper", "label": "download-book-source-button"})
+
+
+_ANIM_IMG = re.compile(r'<img id="(_anim_img[0-9a-f]+)"')
+_ANIM_SLIDER = re.compile(r'<input id="(_anim_slider[0-9a-f]+)"')
+_FIGCAPTION = re.compile(r"<figcaption>(.*?)</figcaption>", re.S)
+
+
+def _accessible_body(app: Sphinx, pagename, templatename, context, doctree):
+    """Names for what matplotlib's animation player and the bibliography leave unnamed."""
+    body = context.get("body") or ""
+    if "_anim_img" in body:
+        def img(m):
+            cap = _FIGCAPTION.search(body, m.end())
+            text = re.sub(r'<span class="caption-number">.*?</span>|<[^>]+>', "", cap.group(1)) if cap else ""
+            alt = html.escape("Animation: " + first_sentence(html.unescape(text)) if text else "Animation")
+            return f'<img id="{m.group(1)}" alt="{alt}"'
+        body = _ANIM_IMG.sub(img, body)
+        body = _ANIM_SLIDER.sub(lambda m: f'<input id="{m.group(1)}" aria-label="Animation frame"', body)
+    # docutils' citation list: role="list" around children that are not list items
+    body = body.replace('<div role="list" class="citation-list">', '<div class="citation-list">')
+    body = body.replace(' role="doc-biblioentry"', "")
+    context["body"] = body
+
+
+def _write_downloads(app: Sphinx, exc):
+    if exc is not None or app.builder.name != "html":
+        return
+    out, src = pathlib.Path(app.outdir), pathlib.Path(app.srcdir)
+    with zipfile.ZipFile(out / ZIP, "w", zipfile.ZIP_DEFLATED) as zf:
+        for top in ZIP_PATHS:
+            base = src / top
+            files = [base] if base.is_file() else sorted(p for p in base.rglob("*") if p.is_file())
+            for p in files:
+                rel = p.relative_to(src)
+                if "__pycache__" in rel.parts or ".ipynb_checkpoints" in rel.parts or p.suffix == ".pyc":
+                    continue
+                zf.write(p, f"book-source/{rel.as_posix()}")
+    for nb_path in (out / "_sources").rglob("*.ipynb"):
+        nb = json.loads(nb_path.read_text(encoding="utf-8"))
+        note = {"cell_type": "markdown", "id": "armlib-run-note", "metadata": {}, "source": RUN_NOTE}
+        if not any(c.get("id") == note["id"] for c in nb["cells"]):
+            nb["cells"].insert(0, note)
+            nb_path.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def setup(app: Sphinx):
+    app.connect("config-inited", _footer)
+    app.connect("builder-inited", _book_kernels)
+    app.connect("source-read", _source_read)
+    app.connect("doctree-resolved", _alt_text)
+    app.connect("html-page-context", _download_menu, priority=600)   # after the theme's buttons (501)
+    app.connect("html-page-context", _accessible_body, priority=600)
+    app.connect("build-finished", _write_downloads)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
