@@ -96,6 +96,20 @@ nbval-keep: $(STAMP)
 	ARMLIB_FRAMES=1 $(PY) -m pytest --nbval-lax -p tests.nbval_cache --nbval-keep=$(KEPT) --durations=5 \
 	    $(if $(strip $(NB)),$(foreach c,$(NB),$(wildcard notebooks/$(c)_*.ipynb)),notebooks/)
 
+# The book's kernels draw inline figures as SVG (book/_ext/media.py points a book
+# build's kernels at this IPython config); so do those of make test's nbval run,
+# which the book is built from.
+KERNEL_DIR := _build/ipython
+nbval-keep: export IPYTHONDIR := $(CURDIR)/$(KERNEL_DIR)
+nbval-keep: $(KERNEL_DIR)/profile_default/ipython_kernel_config.py
+$(KERNEL_DIR)/profile_default/ipython_kernel_config.py: book/_ext/ipython_kernel_config.py
+	mkdir -p $(@D) && cp $< $@
+
+# axe-core, which the browser tests inject for the accessibility check (package-lock.json)
+node_modules/.installed: package.json package-lock.json
+	npm ci --no-audit --no-fund --loglevel=error && touch $@
+browser browser-pages: node_modules/.installed
+
 # The book from the kept run, with execute_notebooks: cache on a jupyter-cache
 # made from it afresh; its configuration, $(KEPT_CONFIG), stays for print-pdf.
 # Refused when a source (armlib included) has changed since that run began
