@@ -94,3 +94,23 @@ def placeholder_links(urls) -> list[str]:
         elif repo is None and any(host == h or host.endswith("." + h) for h in _LAUNCH_HOSTS):
             bad.append(url)
     return sorted(set(bad))
+
+
+#: phrases written for one medium, and the media where they may appear ("html": the site's
+#: pages, "print": the PDF, "notebook": the Markdown as JupyterLab shows it)
+MEDIUM_PHRASES = {
+    "On this page": {"html"},
+    "Press play": {"html", "notebook"},
+    "On paper": {"print"},
+    "Precomputed frames": {"html"},
+}
+
+
+def phrases_out_of_place(found: dict[str, list[str]]) -> list[str]:
+    """``found``: medium -> the phrases seen there; what is where it does not belong, or missing everywhere."""
+    out = [f"{p!r} in the {medium}, written for {sorted(MEDIUM_PHRASES[p])}"
+           for medium, seen in found.items() for p in set(seen) if medium not in MEDIUM_PHRASES[p]]
+    seen_anywhere = {p for seen in found.values() for p in seen}
+    out += [f"{p!r} appears in none of {sorted(m)}" for p, m in MEDIUM_PHRASES.items()
+            if p not in seen_anywhere and m & set(found)]
+    return out

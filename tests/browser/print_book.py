@@ -14,7 +14,7 @@ singlehtml builder writes some cross-page references as ``book/intro.html#x``
 (relative to a page one folder down, so broken); every link whose target is
 on the page becomes ``#x``, which chromium turns into a link inside the PDF.
 A link into the site that the PDF does not hold (an .ipynb download) loses
-its href rather than pointing at 127.0.0.1.
+its href rather than pointing at 127.0.0.1. The PDF is tagged and has bookmarks.
 """
 
 from __future__ import annotations
@@ -122,7 +122,8 @@ def print_book(site: pathlib.Path, out: pathlib.Path) -> dict:
                 raise SystemExit("print_book: not printed:\n  " + "\n  ".join(problems))
             out.parent.mkdir(parents=True, exist_ok=True)
             t0 = time.monotonic()
-            page.pdf(path=str(out), prefer_css_page_size=True, print_background=True)
+            # outline: bookmarks from the headings; tagged: a structure tree, with the images' alt text
+            page.pdf(path=str(out), prefer_css_page_size=True, print_background=True, outline=True, tagged=True)
             state["print_s"] = time.monotonic() - t0
             browser.close()
     finally:

@@ -14,7 +14,11 @@ pdfimages, pdfinfo), which .ci/run installs:
 * every font is embedded;
 * the first page and the first page of each chapter render, and none is blank;
 * every chapter prints figures; the animation prints as a strip of 4 to 6
-  frames with its note;
+  frames with its note; each chapter's "Gain sliders" section prints its panel's
+  default frame (the image of that size on the section's pages);
+* text written for the site or for JupyterLab does not print, text for paper does
+  (booksite.MEDIUM_PHRASES);
+* the PDF has bookmarks: every chapter's title is one;
 * collapsed code (cells tagged hide-input) does not print, their printed
   verdict lines do;
 * every link inside the PDF goes to a destination the PDF holds, and no link
@@ -39,7 +43,7 @@ from urllib.parse import urljoin
 
 import pytest
 
-from booksite import CHROMIUM, chapter_notebooks, site_dir, toc_pages
+from booksite import CHROMIUM, MEDIUM_PHRASES, chapter_notebooks, phrases_out_of_place, site_dir, toc_pages
 
 TOOLS = ("pdftotext", "pdffonts", "pdftoppm", "pdfimages", "pdfinfo", "pdftohtml")
 # TeX left in the prose: the issue's two markers, and as in test_pages a control
@@ -237,11 +241,21 @@ def test_pages_render_and_are_not_blank(pdf, chapters, report):
     assert not blank, "blank pages:\n  " + "\n  ".join(blank)
 
 
-def test_chapters_print_figures_and_the_animation_strip(pdf, pages, chapters):
-    per_page: dict[int, int] = {}
+@pytest.fixture(scope="module")
+def images(pdf) -> list[dict]:
+    """The PDF's images (pdfimages -list): page, width, height, x-ppi."""
+    out = []
     for line in _run("pdfimages", "-list", str(pdf)).splitlines()[2:]:
-        if line.split() and line.split()[2] == "image":
-            per_page[int(line.split()[0])] = per_page.get(int(line.split()[0]), 0) + 1
+        f = line.split()
+        if len(f) > 12 and f[2] == "image":
+            out.append({"page": int(f[0]), "width": int(f[3]), "height": int(f[4]), "ppi": int(f[12])})
+    return out
+
+
+def test_chapters_print_figures_and_the_animation_strip(pdf, pages, chapters, images):
+    per_page: dict[int, int] = {}
+    for im in images:
+        per_page[im["page"]] = per_page.get(im["page"], 0) + 1
     problems = [f"{doc}: no image on pages {first}-{last}" for doc, (_, first, last) in chapters.items()
                 if not any(per_page.get(p) for p in range(first, last + 1))]
     strips = [(i, int(m.group(1)), int(m.group(2))) for i, text in enumerate(pages, 1)
@@ -375,3 +389,68 @@ def test_pdf_matches_the_html_build_and_the_site_holds_it(pdf, pages, dests):
     page_url = f"http://site/{toc_pages()[0]}.html"
     hrefs = [urljoin(page_url, h) for h in re.findall(r'<a [^>]*href="([^"]+\.pdf)"', front)]
     assert "http://site/book.pdf" in hrefs, f"the front page does not link to book.pdf (pdf links: {hrefs})"
+
+
+def panel_defaults(single_html: str) -> dict[str, list[str]]:
+    """docname -> the src of each slider panel's default picture, from the single-page build."""
+    parts = re.split(r'<span id="document-([^"]+)"></span>', single_html)
+    return {parts[i]: re.findall(r'<img class="armlib-frames-image" src="([^"]+)"', parts[i + 1])
+            for i in range(1, len(parts) - 1, 2)}
+
+
+def test_gain_sliders_print_their_default_frame(pdf, pages, chapters, images, report):
+    from PIL import Image
+
+    single = site_dir().parent / "singlehtml"
+    panels = panel_defaults((single / f"{toc_pages()[0]}.html").read_text(encoding="utf-8"))
+    problems = []
+    for doc, (_, first, last) in chapters.items():
+        heading = next((i for i in range(first, last + 1)
+                        if "Gain sliders" in [ln.strip() for ln in pages[i - 1].splitlines()]), None)
+        if heading is None:
+            problems.append(f"{doc}: no 'Gain sliders' heading on pages {first}-{last}")
+            continue
+        srcs = panels.get(doc, [])
+        if not srcs:
+            problems.append(f"{doc}: no slider panel in the single-page build (the PDF has nothing to print)")
+        for src in srcs:
+            with Image.open(single / src.split("?")[0].lstrip("./").replace("../", "")) as im:
+                size = im.size
+            found = [im for im in images if heading <= im["page"] <= last
+                     and (im["width"], im["height"]) == size]
+            report(f"{doc}: 'Gain sliders' on pages {heading}-{last}; its default frame {size[0]} x {size[1]} "
+                   + (f"printed on page {found[0]['page']} at {found[0]['ppi']} ppi" if found else "NOT printed"))
+            if not found:
+                problems.append(f"{doc}: no {size[0]} x {size[1]} image (the panel's default frame) "
+                                f"on pages {heading}-{last}")
+    assert not problems, "\n  ".join(["slider panels in the PDF:"] + problems)
+
+
+def test_panel_defaults_can_fail():
+    html_ = ('<span id="document-a"></span><img class="armlib-frames-image" src="x.webp">'
+             '<span id="document-b"></span><p>no panel</p>')
+    assert panel_defaults(html_) == {"a": ["x.webp"], "b": []}
+
+
+def test_only_paper_text_prints(pages):
+    text = _flat(" ".join(pages))
+    problems = phrases_out_of_place({"print": [p for p in MEDIUM_PHRASES if p in text]})
+    assert not problems, "text for one medium in the PDF:\n  " + "\n  ".join(problems)
+
+
+def test_chapters_are_bookmarks(pdf, chapters):
+    xml = _run("pdftohtml", "-xml", "-i", "-q", "-stdout", "-f", "1", "-l", "1", str(pdf))
+    marks = [_flat(html.unescape(re.sub(r"<[^>]+>", "", m))) for m in re.findall(r"<item[^>]*>(.*?)</item>", xml, re.S)]
+    assert marks, "the PDF has no bookmarks (outline)"
+    # pdftohtml drops the space where a bookmark's heading wrapped: compare without spaces
+    flat = [re.sub(r"\s+", "", m) for m in marks]
+    missing = [t for t, _, _ in chapters.values() if not any(re.sub(r"\s+", "", t) in m for m in flat)]
+    assert not missing, f"chapters without a bookmark: {missing} (bookmarks: {marks[:12]})"
+
+
+def test_figure_density_in_the_pdf(images, chapters, report):
+    """Reported: each chapter's raster images and their pixel density (vector figures are not images)."""
+    for doc, (_, first, last) in chapters.items():
+        ppi = sorted(im["ppi"] for im in images if first <= im["page"] <= last)
+        report(f"{doc} in the PDF: {len(ppi)} raster images" + (f", {ppi[0]} to {ppi[-1]} ppi" if ppi else ""))
+    assert images, "no image in the PDF"
