@@ -6,6 +6,7 @@
   is on screen (site and JupyterLab), not on paper; ``<span class="armlib-notebook-only">X</span>``
   is in JupyterLab only (the book drops it; a Markdown cell tagged remove-cell does so too).
 * Every image gets alt text: its figure caption's first sentence, else the nearest text before it.
+* Printed check lines: ``eq:label`` becomes a link "eq. (14)", ASCII maths (q~, s^T) Unicode.
 * The book's kernels draw inline figures as SVG (IPYTHONDIR, ``ipython_kernel_config.py``).
 * The site holds ``book-source.zip`` (README, requirements, armlib, notebooks); each chapter's download
   menu and downloaded notebook say how to run it; the footer gives the build date and commit.
@@ -92,6 +93,48 @@ def _alt_text(app: Sphinx, doctree, docname):
             node["alt"] = first_sentence(caption.astext())
         else:
             node["alt"] = ("Figure: " + first_sentence(last.astext())) if last else "Figure"
+
+
+_LABEL = re.compile(r"\beq:[A-Za-z0-9_-]*[A-Za-z0-9]")
+# ASCII maths in printed check lines, as the prose writes it
+_ASCII = [(re.compile(r"(?<![A-Za-z])([A-Za-z])''"), "\\1\u0308"), (re.compile(r"(?<![A-Za-z])([A-Za-z])'"), "\\1\u0307"),
+          (re.compile(r"(?<![A-Za-z])([A-Za-z])~"), "\\1\u0303"), (re.compile(r"(?<![A-Za-z])([A-Za-z])\^T\b"), "\\1\u1d40"),
+          (re.compile(r"(?<![A-Za-z])([A-Za-z])\^(?![A-Za-z0-9])"), "\\1\u0302"), (re.compile(r"<="), "\u2264"),
+          (re.compile(r">="), "\u2265"), (re.compile(r"\btau\b"), "\u03c4"), (re.compile(r"\bzeta\b"), "\u03b6"),
+          (re.compile(r"\bphi\b"), "\u03c6")]
+
+
+def readable_output(text: str) -> str:
+    """A printed line's ASCII maths (q~, a^, s^T, q'', <=, tau) as Unicode."""
+    for pattern, repl in _ASCII:
+        text = pattern.sub(repl, text)
+    return text
+
+
+def _check_lines(app: Sphinx, doctree, docname):
+    """Printed check lines: an equation's label becomes "eq. (14)", linked; ASCII maths Unicode."""
+    from sphinx import addnodes
+
+    math = app.env.get_domain("math")
+    for block in list(doctree.findall(nodes.literal_block)):
+        if not {"output", "stream"} <= set(block["classes"]):
+            continue
+        text = readable_output(block.astext())
+        parts, at = [], 0
+        for m in _LABEL.finditer(text):
+            ref = math.resolve_xref(app.env, docname, app.builder, "eq", m.group(0),
+                                    addnodes.pending_xref(""), nodes.inline())
+            if ref is None:
+                continue
+            parts += [nodes.Text(text[at:m.start()] + "eq.\u00a0"), ref]
+            at = m.end()
+        if parts:   # children beyond one text: Sphinx writes it as it is (a parsed literal), links and all
+            block.children = []
+            block += parts + [nodes.Text(text[at:])]
+            block.rawsource = ""
+        elif text != block.astext():
+            block.children = [nodes.Text(text)]
+            block.rawsource = text
 
 
 KERNEL_CONFIG = "ipython_kernel_config.py"
@@ -197,6 +240,7 @@ def setup(app: Sphinx):
     app.connect("builder-inited", _book_kernels)
     app.connect("source-read", _source_read)
     app.connect("doctree-resolved", _alt_text)
+    app.connect("doctree-resolved", _check_lines)
     app.connect("html-page-context", _download_menu, priority=600)   # after the theme's buttons (501)
     app.connect("html-page-context", _accessible_body, priority=600)
     app.connect("build-finished", _write_downloads)

@@ -1,6 +1,6 @@
 /* The book's pages on screen (armlib.css styles what this marks).
 
-   - A display equation wider than its box scrolls in it: the box gets the class
+   - A display equation wider than its box scrolls in it: the box (MathJax's) gets the class
      armlib-scrolls, which draws a shadow on the side that has more (its cue).
    - Numbers in printed output are kept whole (no "5.7e-" / "05" across two lines).
    - On a narrow screen the problem box is folded to its first lines, so that the
@@ -15,18 +15,11 @@
   const NARROW = "(max-width: 575.98px)";
 
   function markScrolling() {
-    for (const box of document.querySelectorAll("div.math, .math-wrapper")) {
+    for (const box of document.querySelectorAll('mjx-container[display="true"]')) {
       const wide = box.scrollWidth > box.clientWidth + 1;
       box.classList.toggle("armlib-scrolls", wide);
-      if (wide) {
-        box.setAttribute("tabindex", "0");
-        box.setAttribute("role", "group");
-        box.setAttribute("aria-label", "equation, scrolls sideways");
-      } else if (box.getAttribute("aria-label") === "equation, scrolls sideways") {
-        box.removeAttribute("tabindex");
-        box.removeAttribute("role");
-        box.removeAttribute("aria-label");
-      }
+      if (wide) box.setAttribute("tabindex", "0");   // a scrolling box can be scrolled from the keyboard
+      else if (box.getAttribute("tabindex") === "0") box.removeAttribute("tabindex");
     }
   }
 
@@ -81,7 +74,7 @@
   // heading (a MyST target) never intersects, so its marking stuck; here a target is its
   // section's heading.
   function followContents() {
-    const links = [...document.querySelectorAll(".bd-toc-nav a.nav-link[href^='#']")];
+    const links = [...document.querySelectorAll("#pst-page-toc-nav a.nav-link[href^='#']")];
     if (!links.length) return;
     const heading = el => {
       const sec = el.matches("section") ? el : el.closest("section");
@@ -100,21 +93,21 @@
       }
       if (window.innerHeight + window.scrollY >= document.documentElement.scrollHeight - 2)
         a = pairs[pairs.length - 1][1];
-      const active = document.querySelectorAll(".bd-toc-nav a.active");
+      const active = document.querySelectorAll("#pst-page-toc-nav a.active");
       if (active.length === 1 && active[0] === a) return;
-      for (const x of document.querySelectorAll(".bd-toc-nav .active")) {
+      for (const x of document.querySelectorAll("#pst-page-toc-nav .active")) {
         x.classList.remove("active");
         x.removeAttribute("aria-current");
       }
       a.classList.add("active");
       a.setAttribute("aria-current", "true");
-      for (let el = a.parentElement; el && !el.classList.contains("bd-toc-nav"); el = el.parentElement)
+      for (let el = a.parentElement; el && el.id !== "pst-page-toc-nav"; el = el.parentElement)
         if (el.matches("li")) el.classList.add("active");
     }
     const later = () => { if (!queued) { queued = true; requestAnimationFrame(update); } };
     window.addEventListener("scroll", later, {passive: true});
     // the theme's own marking may come after this page's: put it right again
-    new MutationObserver(later).observe(document.querySelector(".bd-toc-nav"),
+    new MutationObserver(later).observe(document.getElementById("pst-page-toc-nav"),
                                         {subtree: true, attributes: true, attributeFilter: ["class"]});
     update();
   }
@@ -137,6 +130,8 @@
       if (text && !el.getAttribute("aria-label").toLowerCase().includes(text.toLowerCase()))
         el.removeAttribute("aria-label");
     }
+    // the colour-mode button's icons carry their titles (Light, Dark, System Settings): they name it
+    for (const el of document.querySelectorAll(".theme-switch-button[aria-label]")) el.removeAttribute("aria-label");
   }
 
   document.addEventListener("DOMContentLoaded", () => {

@@ -169,7 +169,7 @@ def test_site_and_notebooks_show_only_their_own_phrases(opened):
 
 
 def test_phrase_check_can_fail():
-    assert phrases_out_of_place({"html": ["On this page", "Press play"], "notebook": ["Press play"],
+    assert phrases_out_of_place({"html": ["On this page", "Press play", "Precomputed frames"], "notebook": ["Press play"],
                                  "print": ["On paper"]}) == []
     assert phrases_out_of_place({"html": ["On paper"], "print": []})
     assert phrases_out_of_place({"notebook": ["On this page"]})
@@ -204,7 +204,7 @@ def test_a_download_can_run(opened):
 
 
 CONTENTS_JS = """async () => {
-  const links = [...document.querySelectorAll('.bd-toc-nav a.nav-link[href^="#"]')];
+  const links = [...document.querySelectorAll('#pst-page-toc-nav a.nav-link[href^="#"]')];
   const frame = () => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
   const wrong = [];
   let tried = 0;
@@ -218,7 +218,7 @@ CONTENTS_JS = """async () => {
     await frame(); await frame();
     if (Math.abs(window.scrollY - want) > 2) continue;   // the page ends before: the last section is marked
     tried += 1;
-    const act = [...document.querySelectorAll('.bd-toc-nav a.active')].map(x => x.hash);
+    const act = [...document.querySelectorAll('#pst-page-toc-nav a.active')].map(x => x.hash);
     if (act.length !== 1 || act[0] !== a.hash) wrong.push(`${a.hash} in view, marked: ${act.join(', ') || 'none'}`);
   }
   window.scrollTo(0, 0);
@@ -231,3 +231,12 @@ def test_contents_follow_the_section_in_view(opened, doc):
     r = opened(doc)[0].evaluate(CONTENTS_JS)
     assert r["tried"] >= 3 and not r["wrong"], f"{doc}: right-hand contents ({r['tried']} of {r['n']} tried):\n  " \
         + "\n  ".join(r["wrong"])
+
+
+@pytest.mark.parametrize("doc", [d for d in PAGES if d.startswith("notebooks/")])
+def test_check_lines_name_no_internal_label(opened, doc):
+    """A printed line says "eq. (14)" (a link), not the label eq:p4-drift that the notebook prints."""
+    found = opened(doc)[0].evaluate(r"""() => [...document.querySelectorAll('div.cell_output pre')]
+        .map(p => p.textContent).filter(t => /\b(eq|thm|fig|lem|prf):[A-Za-z0-9-]+/.test(t))
+        .map(t => t.trim().slice(0, 90))""")
+    assert not found, f"{doc}: printed lines with internal labels:\n  " + "\n  ".join(found)
