@@ -1,15 +1,12 @@
-"""The book on every medium: text for one medium, alt text, figures, downloads, footer.
+"""The book on every medium: text for one medium, alt text, figures, check lines, downloads, footer.
 
-* Markdown (pages and notebook cells): ``<!-- only html: X -->`` becomes X on the
-  site's pages only, ``<!-- only print: X -->`` X in the PDF only (JupyterLab shows
-  neither: they are comments there); ``<span class="armlib-screen-only">X</span>``
-  is on screen (site and JupyterLab), not on paper; ``<span class="armlib-notebook-only">X</span>``
-  is in JupyterLab only (the book drops it; a Markdown cell tagged remove-cell does so too).
-* Every image gets alt text: its figure caption's first sentence, else the nearest text before it.
-* Printed check lines: ``eq:label`` becomes a link "eq. (14)", ASCII maths (q~, s^T) Unicode.
-* The book's kernels draw inline figures as SVG (IPYTHONDIR, ``ipython_kernel_config.py``).
-* The site holds ``book-source.zip`` (README, requirements, armlib, notebooks); each chapter's download
-  menu and downloaded notebook say how to run it; the footer gives the build date and commit.
+* Markdown: ``<!-- only html: X -->`` is X on the site only, ``<!-- only print: X -->`` in the PDF
+  only (JupyterLab hides both comments); ``<span class="armlib-notebook-only">`` is dropped from the book.
+* Every image gets alt text (its caption's first sentence, else the paragraph before it).
+* Printed check lines: ``eq:label`` becomes a link "eq. (14)"; ASCII maths (q~, s^T) Unicode.
+* The book's kernels draw inline figures as SVG (IPYTHONDIR holding ``ipython_kernel_config.py``).
+* The site holds ``book-source.zip``; chapters' download menus and downloaded notebooks say how to
+  run them; the footer gives the build date and commit.
 """
 
 from __future__ import annotations

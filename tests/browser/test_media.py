@@ -1,17 +1,12 @@
 """Every page on a phone, to a screen reader, and text written for one medium only.
 
-On the shared page loads (conftest ``opened``), read at 390 x 844 and then at 1280 x 900 again:
-
-* at 390 px no page is wider than the window, every display equation wider than its box
-  scrolls inside that box with the cue (class ``armlib-scrolls``, armlib.js), every table
-  scrolls in its box, no number in printed output breaks across lines, and a chapter's
-  "Answer in brief" heading is on the first screen;
-* no image's alt text is empty or a file path; static figures are SVG or at least 2x;
-* axe-core (``npm ci``: node_modules/axe-core) finds no serious or critical violation;
-* text for the PDF or for JupyterLab is not visible on the site, and the notebooks' Markdown,
-  as JupyterLab shows it (comments hidden), holds no text for the book.
-
-Each page's figure density and accessibility findings are reported ("measured").
+On the shared page loads (conftest ``opened``), at 390 x 844: no page wider than the window, every
+display equation wider than its box scrolls in it with its cue, tables scroll in their boxes, numbers
+in outputs stay whole, a chapter's "Answer in brief" is on the first screen. At 1280: alt text that
+is not a path, figures SVG or 2x, axe-core (node_modules, ``npm ci``) without serious or critical
+violations, contents that follow the section in view, check lines without internal labels, text for
+one medium only there (booksite.MEDIUM_PHRASES), and book-source.zip. Each page's figure density
+and accessibility findings are reported ("measured").
 """
 
 from __future__ import annotations
@@ -213,7 +208,7 @@ CONTENTS_JS = """async () => {
     const sec = el && (el.matches('section') ? el : el.closest('section'));
     const h = sec && sec.querySelector(':scope > :is(h2, h3, h4)');
     if (!h) { wrong.push(a.hash + ': no heading'); continue; }
-    const want = h.getBoundingClientRect().top + window.scrollY - 100;
+    const want = h.getBoundingClientRect().top + window.scrollY - (window.innerHeight * 0.3 - 30);   // just above the marking line
     window.scrollTo(0, want);
     await frame(); await frame();
     if (Math.abs(window.scrollY - want) > 2) continue;   // the page ends before: the last section is marked
