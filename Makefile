@@ -13,6 +13,9 @@ export JUPYTER_PATH := $(CURDIR)/$(VENV)/share/jupyter
 # figure (in the book and in JupyterLab). Only plain-Python tests get Agg.
 unexport MPLBACKEND
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# every kernel and test process imports numpy, scipy, sympy and matplotlib: let the first
+# import write their bytecode, so the others need not compile them again
+unexport PYTHONDONTWRITEBYTECODE
 CHROMIUM ?= /usr/bin/chromium
 
 .PHONY: help book pdf print-pdf test test-steps test-unit test-nbval-a test-nbval-b test-book test-pages test-print test-lab test-pdf-tests nbval-keep book-from-nbval unit lint nbval browser browser-site browser-pages browser-lab browser-pdf screenshots skipped-note chapter lab bench clean
