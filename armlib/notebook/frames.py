@@ -1,11 +1,8 @@
 """Precomputed slider frames: the gain-slider panel of the static book.
 
-For the book, a ``GainPanel`` renders one frame per combination of slider positions
-(``combinations``: each slider alone over its range, optionally a grid of two), and
-``static_panel`` turns them into a small HTML panel of ``<input type="range">`` controls, a
-status line and the pictures (lossless WebP, ``encode``: exactly the live panel's pixels);
-``book/_static/armlib_frames.js`` swaps the pictures. It knows nothing of ipywidgets or
-matplotlib.
+A ``GainPanel`` renders a frame per combination of slider positions (``combinations``), and
+``static_panel`` makes an HTML panel of range inputs, a status line and the pictures (lossless WebP,
+``encode``), which ``book/_static/armlib_frames.js`` swaps. No ipywidgets or matplotlib here.
 """
 
 from __future__ import annotations
@@ -30,7 +27,6 @@ __all__ = ["ENV", "Axis", "wanted", "positions", "spread", "combinations", "enco
 ENV = "ARMLIB_FRAMES"
 MIN_POSITIONS, MIN_GRID = 9, 7
 MAX_POSITIONS, MAX_GRID = 41, 15       # a chapter page holds every frame
-_ERROR_CHARS = 300
 
 
 def wanted(flag=None) -> bool:
@@ -50,8 +46,8 @@ def wanted(flag=None) -> bool:
 
 @dataclass(frozen=True)
 class Axis:
-    """One slider of the static panel: ``values`` (increasing) with their readout ``texts``, the index of
-    the ``default`` among them, and the indices that enter a two-slider ``grid`` (empty: in none).
+    """One slider of the static panel: increasing ``values``, their readout ``texts``, the ``default``'s
+    index and the indices in a two-slider ``grid`` (empty: none).
 
     Raises
     ------
@@ -77,9 +73,8 @@ class Axis:
 def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     """``n`` values from ``lo`` to ``hi`` (both included), one of them ``default``.
 
-    The other ``n - 1`` go to the two sides of the default in proportion to their lengths, evenly
-    spaced, each snapped to the live slider's ``step``. With ``log``, ``lo``, ``hi`` and ``step`` are
-    base-10 exponents (as in a ``FloatLogSlider``).
+    The others spread evenly over both sides of the default, snapped to the slider's ``step``; with
+    ``log``, ``lo``, ``hi`` and ``step`` are base-10 exponents (as in a ``FloatLogSlider``).
 
     Returns
     -------
@@ -89,8 +84,8 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
     Raises
     ------
     ValueError
-        For a bound or default that is not a finite number, ``n`` not in 2..41, an empty range, a step
-        that is not positive, or a default outside the range.
+        For a non-finite bound or default, ``n`` not in 2..41, ``lo >= hi``, ``step <= 0``, or a default
+        outside the range.
 
     >>> positions(10, 150, 60, step=5)
     [10.0, 25.0, 45.0, 60, 80.0, 95.0, 115.0, 130.0, 150.0]
@@ -168,8 +163,7 @@ def encode(pixels: np.ndarray) -> tuple:
     Returns
     -------
     (str, bytes)
-        The mime type and the bytes; they decode to the very same array (``exact``: fully transparent
-        pixels keep their colour).
+        The mime type and bytes, which decode to the same array (``exact``: transparent pixels keep colour).
 
     Raises
     ------
@@ -177,11 +171,9 @@ def encode(pixels: np.ndarray) -> tuple:
         For another dtype or shape, or a picture without pixels.
     """
     pixels = np.ascontiguousarray(pixels)
-    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4):
-        raise ValueError(f"encode: pixels must be an (H, W, 3|4) uint8 array, got {pixels.dtype} "
-                         f"{pixels.shape}")
-    if 0 in pixels.shape[:2]:
-        raise ValueError(f"encode: pixels must hold at least one row and one column, got {pixels.shape}")
+    if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] not in (3, 4) or 0 in pixels.shape[:2]:
+        raise ValueError(f"encode: pixels must be an (H, W, 3|4) uint8 array of at least one row and one "
+                         f"column, got {pixels.dtype} {pixels.shape}")
     image = Image.fromarray(pixels, "RGB" if pixels.shape[2] == 3 else "RGBA")
     buf = io.BytesIO()
     # the fastest lossless effort that still models the image (method 1, quality 0)
@@ -196,29 +188,17 @@ def decode(data: bytes) -> np.ndarray:
         return np.asarray(image.convert("RGBA" if "A" in image.getbands() else "RGB"))
 
 
-def _note(axes, grids) -> str:
-    """The panel's one-line note: the frames are precomputed, and which values exist."""
-    counts = sorted({len(a.values) for a in axes})
-    count = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]} to {counts[-1]}"
-    by_name = {a.name: a for a in axes}
-    grid = "".join(f"; {by_name[p].label} and {by_name[q].label} also together "
-                   f"({len(by_name[p].grid)} x {len(by_name[q].grid)})" for p, q in grids)
-    return (f"Precomputed frames: {count} values per slider, minimum to maximum, one slider at a time "
-            f"(the others at their defaults){grid}; every value is live in JupyterLab.")
-
-
-def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
+def static_panel(axes, frame, css_size, grids=(), title="") -> str:
     """The HTML of a precomputed panel, every combination rendered by ``frame``.
 
     Parameters
     ----------
     axes : list of Axis
     frame : callable
-        ``frame({name: value})`` returns the picture, an (H, W, 3|4) uint8 array, or raises: then the
-        combination keeps the error message, shown in the status line (and the controls go back).
+        ``frame({name: value})`` gives the (H, W, 3|4) uint8 picture, or raises: the status line shows why.
+    css_size : (int, int)
+        The picture's width and height in CSS pixels.
     grids : pairs of axis names
-    css_size : (int, int), optional
-        The picture's width and height in CSS pixels (default: its pixels).
     title : str
         The start of the picture's alt text.
 
@@ -247,7 +227,7 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
         try:
             pixels = frame(values)
         except Exception as exc:   # the live panel reports it in its status line; so does this one
-            frames[key] = {"error": f"{type(exc).__name__}: {exc}"[:_ERROR_CHARS]}
+            frames[key] = {"error": f"{type(exc).__name__}: {exc}"[:300]}
             continue
         mime, data = encode(pixels)
         src = f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
@@ -255,34 +235,33 @@ def static_panel(axes, frame, grids=(), css_size=None, title="") -> str:
             index[src] = len(images)
             images.append(src)
         frames[key] = {"image": index[src]}
-        if css_size is None:
-            css_size = (pixels.shape[1], pixels.shape[0])
     default_key = ",".join(str(a.default) for a in axes)
     if "image" not in frames[default_key]:
         raise ValueError(f"static_panel: the default frame failed: {frames[default_key]['error']}")
     data = {"version": 1, "sliders": [dict(name=a.name, label=a.label, texts=list(a.texts), default=a.default)
                                       for a in axes],
-            "grids": [list(p) for p in grids], "frames": frames, "images": images,
-            "title": title}
+            "grids": [list(p) for p in grids], "frames": frames, "images": images, "title": title}
     payload = json.dumps(data, ensure_ascii=False, separators=(",", ":")).replace("</", "<\\/")
     esc = html.escape
-    controls = []
-    for a in axes:
-        values = ", ".join(a.texts)
-        controls.append(
-            f'<label class="armlib-frames-control" style="display:grid;'
-            f'grid-template-columns:minmax(4em,auto) 1fr 3.5em;align-items:center;gap:0.4em">'
-            f'<span>{esc(a.label)}</span>'
-            f'<input class="armlib-frames-range" type="range" min="0" max="{len(a.values) - 1}" step="1" '
-            f'value="{a.default}" data-name="{esc(a.name)}" aria-valuetext="{esc(a.texts[a.default])}" '
-            f'title="{esc(a.label)}: {esc(values)}" disabled>'
-            f'<output>{esc(a.texts[a.default])}</output></label>')
+    controls = [f'<label class="armlib-frames-control" style="display:grid;'
+                f'grid-template-columns:minmax(4em,auto) 1fr 3.5em;align-items:center;gap:0.4em">'
+                f'<span>{esc(a.label)}</span>'
+                f'<input class="armlib-frames-range" type="range" min="0" max="{len(a.values) - 1}" step="1" '
+                f'value="{a.default}" data-name="{esc(a.name)}" aria-valuetext="{esc(a.texts[a.default])}" '
+                f'title="{esc(a.label)}: {esc(", ".join(a.texts))}" disabled>'
+                f'<output>{esc(a.texts[a.default])}</output></label>' for a in axes]
     shown = ", ".join(f"{a.label} = {a.texts[a.default]}" for a in axes)
+    counts = sorted({len(a.values) for a in axes})
+    by_name = dict(zip(names, axes))
+    count = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]} to {counts[-1]}"
+    grid = "".join(f"; {by_name[p].label} and {by_name[q].label} also together "
+                   f"({len(by_name[p].grid)} x {len(by_name[q].grid)})" for p, q in grids)
+    note = (f"Precomputed frames: {count} values per slider, minimum to maximum, one slider at a time "
+            f"(the others at their defaults){grid}; every value is live in JupyterLab.")
     w, h = css_size
     alt = f"{title} at {shown}" if title else f"The panel's figure at {shown}"
     return (f'<div class="armlib-frames" style="margin:0.5em 0">'
-            f'<p class="armlib-frames-note" style="margin:0 0 0.4em;font-size:0.9em">'
-            f'{esc(_note(axes, grids))}</p>'
+            f'<p class="armlib-frames-note" style="margin:0 0 0.4em;font-size:0.9em">{esc(note)}</p>'
             f'<div class="armlib-frames-controls" style="display:grid;'
             f'grid-template-columns:repeat(auto-fill,minmax(17em,1fr));gap:0.2em 1.5em">'
             + "".join(controls) + '</div>'

@@ -1,8 +1,5 @@
-"""Numbers for a chapter's prose: ``glue_num`` stores a value that the text quotes.
-
-A chapter computes a number in a cell and glues it; its Markdown then writes
-``{glue:text}`key:.2e``` (or, from another page, ``{glue:text}`../notebooks/pN.ipynb::key:fmt```),
-so every number in the prose comes from an executed cell.
+"""Numbers for a chapter's prose, each from an executed cell: ``glue_num`` stores one, which the Markdown
+quotes as ``{glue:text}`key:.2e``` (from another page ``{glue:text}`../notebooks/pN.ipynb::key:fmt```).
 """
 
 from __future__ import annotations

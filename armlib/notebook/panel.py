@@ -1,9 +1,8 @@
 """Gain sliders that re-simulate and redraw one matplotlib figure in place: ``GainPanel``.
 
-The panel never rescales: it runs ``redraw`` at both ends of every slider when built and fixes each
-autoscaled axis to the union of those runs' data. A move restores the saved background and draws the
-artists that change over it (matplotlib's blitting API); only data that leaves the limits draws the
-whole figure, once, with wider limits that are kept. The book shows its frames (``frames``).
+Built, it runs ``redraw`` at both ends of every slider and fixes each autoscaled axis to that data. A
+move blits the changing artists over the saved background; data leaving the limits widens them (one
+full draw). The book shows its precomputed frames (``frames``).
 """
 
 from __future__ import annotations
@@ -24,15 +23,15 @@ from PIL import Image
 
 from .. import _checks
 from . import frames as _frames
+from .frames import MAX_GRID, MAX_POSITIONS, MIN_GRID, MIN_POSITIONS
 
 __all__ = ["GainPanel", "slider", "log_slider"]
 
-#: the label at its own width: JupyterLab's default (80 px) cuts "k [N m s/rad]" to "k [N m s/..."
-LABEL_STYLE = {"description_width": "initial"}
 _SLIDERS = (widgets.FloatSlider, widgets.IntSlider, widgets.FloatLogSlider)
 
 
-def _range(fn, value, lo, hi, low=-math.inf):
+def _range(fn, value, lo, hi, kw, low=-math.inf):
+    """Check ``low < lo <= value <= hi``, ``lo < hi``; the label at its own width (JupyterLab's is 80 px)."""
     value, lo, hi = (_checks.finite_scalar(f"{fn}: {k}", v) for k, v in zip(("value", "min", "max"),
                                                                             (value, lo, hi)))
     if not low < lo < hi:
@@ -40,6 +39,7 @@ def _range(fn, value, lo, hi, low=-math.inf):
     if not lo <= value <= hi:
         raise ValueError(f"{fn}: value (the default) must lie in [min, max] = [{lo:g}, {hi:g}], "
                          f"got {value:g}")
+    kw.setdefault("style", {"description_width": "initial"})
 
 
 def slider(value, min, max, step=None, description=None, **kw):
@@ -48,15 +48,14 @@ def slider(value, min, max, step=None, description=None, **kw):
     Returns
     -------
     ipywidgets.FloatSlider
-        Its label never cut (:data:`LABEL_STYLE`); other keywords go to the widget.
+        Its label never cut; other keywords go to the widget.
 
     Raises
     ------
     ValueError
         For an empty range, or a default ``value`` outside it (ipywidgets would clamp it silently).
     """
-    _range("slider", value, min, max)
-    kw.setdefault("style", dict(LABEL_STYLE))
+    _range("slider", value, min, max, kw)
     return widgets.FloatSlider(value=value, min=min, max=max, step=step or (max - min) / 100, **kw,
                                description=description or "", continuous_update=False, readout_format=".3g")
 
@@ -73,20 +72,19 @@ def log_slider(value, min, max, description=None, **kw):
     ValueError
         As :func:`slider`, and for ``min <= 0``.
     """
-    _range("log_slider", value, min, max, low=0)
-    kw.setdefault("style", dict(LABEL_STYLE))
+    _range("log_slider", value, min, max, kw, low=0)
     return widgets.FloatLogSlider(value=value, base=10, min=math.log10(min), max=math.log10(max), step=0.05,
                                   **kw, description=description or "", continuous_update=False,
                                   readout_format=".3g")
 
 
 def _readout(s, value) -> str:
-    """The value as the slider's readout format gives it (1000, not 1e+03)."""
+    """The value as the slider's readout gives it (1000, not 1e+03)."""
     text = format(value, s.readout_format or ".3g")
     return np.format_float_positional(float(text), trim="-") if "e+" in text else text
 
 
-def _data(ax, union=()) -> np.ndarray:
+def _data(ax, union) -> np.ndarray:
     """The points that bound the axes' data (``relim``) and ``union``: corners, smallest positive values."""
     ax.relim(visible_only=True)
     d = ax.dataLim
@@ -117,8 +115,7 @@ class GainPanel:
     redraw : callable
         Re-simulates and updates artists (``line.set_data``, ``text.set_text``), not axis limits.
     dpi, screen_dpi : float
-        Pixels per inch of the picture (the book's frames show it at 2x); CSS pixels per inch at the
-        panel's widest (it fills the output area up to that): at 101, 10-point text is 14 CSS px.
+        The picture's pixels per inch (the book shows it at 2x); CSS pixels per inch at its widest.
     frames : bool or None
         Carry precomputed frames for the book (None: when ``ARMLIB_FRAMES=1``).
     positions, grid, grid_positions :
@@ -129,33 +126,29 @@ class GainPanel:
     Raises
     ------
     ValueError
-        For a ``fig`` that is not a Figure, a slider that is not an ipywidgets slider, or an argument
-        out of its range, before any work.
+        For a ``fig`` that is not a Figure, a slider of another kind, or an argument out of range.
 
     Attributes: ``sliders``, ``image``, ``status`` (why the last move failed: it was undone), ``widget``,
     ``last_full_draw``, ``full_draws``, ``last_redraw_ms``, ``last_png_ms`` (redraw, then drawing to PNG).
     """
 
     def __init__(self, fig, redraw, dpi: float = 144, screen_dpi: float = 101, frames=None,
-                 positions: int = _frames.MIN_POSITIONS, grid=None, grid_positions: int = _frames.MIN_GRID,
-                 **sliders):
+                 positions: int = MIN_POSITIONS, grid=None, grid_positions: int = MIN_GRID, **sliders):
         if not isinstance(fig, Figure):
-            raise ValueError(f"GainPanel: fig must be a matplotlib Figure (as in fig, ax = plt.subplots()), "
-                             f"got {type(fig).__name__}")
+            raise ValueError(f"GainPanel: fig must be a matplotlib Figure, got {type(fig).__name__}")
         if not callable(redraw) or not sliders:
             raise ValueError(f"GainPanel needs a callable redraw (got {type(redraw).__name__}) and at "
                              f"least one slider (got {len(sliders)})")
         for name, s in sliders.items():
             if not isinstance(s, _SLIDERS) or getattr(s, "base", 10) != 10:
                 raise ValueError(f"GainPanel: slider {name!r} must be an ipywidgets FloatSlider, IntSlider "
-                                 f"or FloatLogSlider of base 10 (armlib's slider, log_slider), got {s!r}")
+                                 f"or FloatLogSlider of base 10, got {s!r}")
         for label, v in (("dpi", dpi), ("screen_dpi", screen_dpi)):
             if not 0 < _checks.finite_scalar(f"GainPanel: {label}", v) <= 600:
                 raise ValueError(f"GainPanel: {label} must lie in (0, 600], got {v}")
         _frames.wanted(frames)
-        _checks.integer("GainPanel: positions", positions, _frames.MIN_POSITIONS, _frames.MAX_POSITIONS)
-        _checks.integer("GainPanel: grid_positions", grid_positions, _frames.MIN_GRID,
-                        min(positions, _frames.MAX_GRID))
+        _checks.integer("GainPanel: positions", positions, MIN_POSITIONS, MAX_POSITIONS)
+        _checks.integer("GainPanel: grid_positions", grid_positions, MIN_GRID, min(positions, MAX_GRID))
         if grid is not None and (isinstance(grid, str) or len(tuple(grid)) != 2 or len(set(grid)) != 2
                                  or not set(grid) <= set(sliders)):
             raise ValueError(f"GainPanel: grid must be two different slider names of {list(sliders)}, "
@@ -179,7 +172,7 @@ class GainPanel:
         self.update()
 
     def _tracked(self) -> list:
-        """Every child of the figure and of its axes (not the axes themselves): whose changes count."""
+        """Every child of the figure and of its axes (not the axes): those whose changes count."""
         return [a for owner in (self.fig, *self.fig.axes) for a in owner.get_children()
                 if not isinstance(a, Axes)]
 
@@ -205,10 +198,8 @@ class GainPanel:
                 self._union = union
 
     def _widen(self, first=False) -> bool:
-        """Fix the autoscaled limits (``first``), or widen those that this move's data leaves; whether any.
-
-        Matplotlib's autoscaling (the axes' margins, log scales) of the data seen so far, then fixed.
-        """
+        """Autoscale (matplotlib's margins, log scales) and fix all limits (``first``) or those that this
+        move's data leaves, over the data seen so far; whether any."""
         widened = False
         for ax, dirs in self._auto.items():
             pts = _data(ax, self._union[ax])
@@ -358,7 +349,7 @@ class GainPanel:
         for name, s in self.sliders.items():
             pos = _frames.positions(s.min, s.max, s.value, self.positions, step=float(s.step) or None,
                                     log=isinstance(s, widgets.FloatLogSlider))
-            if len(pos) < _frames.MIN_POSITIONS:
+            if len(pos) < MIN_POSITIONS:
                 raise ValueError(f"GainPanel frames: slider {name!r} has only {len(pos)} distinct positions "
                                  f"(its step {s.step} is too coarse for {self.positions})")
             pos = sorted({int(round(v)) for v in pos}) if isinstance(s, widgets.IntSlider) else pos
