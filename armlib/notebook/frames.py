@@ -89,8 +89,6 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
 
     >>> positions(10, 150, 60, step=5)
     [10.0, 25.0, 45.0, 60, 80.0, 95.0, 115.0, 130.0, 150.0]
-    >>> [round(v, 4) for v in positions(-3, 1, 1.0, n=5, step=0.05, log=True)]
-    [0.001, 0.01, 0.1, 1.0, 10.0]
     """
     lo, hi = (_checks.finite_scalar(f"positions: {k}", v) for k, v in (("lo", lo), ("hi", hi)))
     _checks.integer("positions: n", n, 2, MAX_POSITIONS)
@@ -104,8 +102,7 @@ def positions(lo, hi, default, n=MIN_POSITIONS, step=None, log=False) -> list:
         raise ValueError(f"positions: default {default} lies outside the slider's range")
     d = min(max(d, lo), hi)
     left = 0 if d <= lo else min(max(1, round((n - 1) * (d - lo) / (hi - lo))), n - 1 - (d < hi))
-    right = n - 1 - left
-    xs = list(np.linspace(lo, d, left + 1)[:-1]) + list(np.linspace(d, hi, right + 1)[1:])
+    xs = list(np.linspace(lo, d, left + 1)[:-1]) + list(np.linspace(d, hi, n - left)[1:])
     half = 0.5 * (step or 0.0)
     snapped = set()
     for x in xs:

@@ -1,8 +1,7 @@
 """Gain sliders that re-simulate and redraw one matplotlib figure in place: ``GainPanel``.
 
-Built, it runs ``redraw`` at both ends of every slider and fixes each autoscaled axis to that data. A
-move blits the changing artists over the saved background; data leaving the limits widens them (one
-full draw). The book shows its precomputed frames (``frames``).
+Limits are fixed from ``redraw`` at both ends of every slider; a move blits the changing artists over the
+saved background, and only data leaving the limits draws all, wider. The book shows its ``frames``.
 """
 
 from __future__ import annotations
@@ -198,8 +197,7 @@ class GainPanel:
                 self._union = union
 
     def _widen(self, first=False) -> bool:
-        """Autoscale (matplotlib's margins, log scales) and fix all limits (``first``) or those that this
-        move's data leaves, over the data seen so far; whether any."""
+        """Autoscale to the data so far, fixing all limits (``first``) or those it leaves; whether any."""
         widened = False
         for ax, dirs in self._auto.items():
             pts = _data(ax, self._union[ax])
@@ -215,8 +213,7 @@ class GainPanel:
         return widened
 
     def _layers(self) -> list:
-        """``(owner, artists)`` drawn on every move: per axes (then the figure), its children from the
-        lowest z-order of those that change up, in matplotlib's order."""
+        """``(owner, artists)`` drawn on every move: per axes, then figure, from the lowest changing z up."""
         out = []
         for owner in [*sorted(self.fig.axes, key=lambda ax: ax.get_zorder()), self.fig]:
             kids = [a for a in owner.get_children() if a is not owner.patch and not isinstance(a, Axes)]
@@ -360,8 +357,7 @@ class GainPanel:
         return out
 
     def static_html(self) -> str:
-        """The precomputed panel (:func:`armlib.notebook.frames.static_panel`), each frame the picture the
-        panel shows when moved from its defaults straight there; the panel is then as before."""
+        """The precomputed panel (``frames.static_panel``), each frame as if moved there from the defaults."""
         axes, start = self.axes_for_frames(), self.values()
         if self._shown != start:
             raise ValueError(f"GainPanel: no figure on show at {self._describe(start)} "
