@@ -173,8 +173,7 @@ def encode(pixels: np.ndarray) -> tuple:
                          f"column, got {pixels.dtype} {pixels.shape}")
     image = Image.fromarray(pixels, "RGB" if pixels.shape[2] == 3 else "RGBA")
     buf = io.BytesIO()
-    # the fastest lossless effort that still models the image (method 1, quality 0)
-    image.save(buf, format="webp", lossless=True, quality=0, method=1, exact=True)
+    image.save(buf, format="webp", lossless=True, quality=0, method=1, exact=True)   # fastest lossless
     return "image/webp", buf.getvalue()
 
 
