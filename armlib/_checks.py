@@ -1,7 +1,6 @@
-"""The validators, shared by every layer, and the mark of an immutable value.
-
-A validator takes an argument's name and value, and returns the value checked, or raises a ValueError
-that names the argument, states the rule it enforces and shows the value that broke it."""
+"""The validators, shared by every layer, and the mark of an immutable value. A validator takes an
+argument's name and value, and returns the value checked, or raises a ValueError that names the argument,
+states the rule it enforces and shows the value that broke it."""
 
 import dataclasses
 import functools
@@ -11,12 +10,12 @@ import reprlib
 import numpy as np
 
 __all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar",
-           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned", "value", "derive", "readonly"]
+           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned", "value", "derive",
+           "readonly"]
 
 
 def real_array(name: str, x) -> np.ndarray:
-    """``x`` as a float array of any shape; None, strings, bools and complex numbers are refused,
-    though numpy would read some of them as numbers (True as 1.0, 1 + 0j as 1.0 with a warning)."""
+    """``x`` as a float array of any shape; None, strings, bools and complex numbers are refused."""
     if type(x) is np.ndarray and x.dtype.kind in "iuf":  # the common case, as it is
         return x.astype(float, copy=False)
     error = ValueError(f"{name} must be a real number or an array of real numbers, got {reprlib.repr(x)}")
@@ -78,10 +77,8 @@ def positive_scalar(name: str, x, *, allow_zero: bool = False) -> float:
 
 
 def spd_matrix(name: str, M, n: int, *, allow_semidefinite: bool = False) -> np.ndarray:
-    """A gain as an n x n symmetric positive definite (or semidefinite) matrix.
-
-    A scalar means ``M * I``, a length-n vector a diagonal matrix. Definite means every eigenvalue
-    above ``1e-14 * max(1, |largest|)``, semidefinite none below minus that tolerance."""
+    """A gain as an n x n symmetric positive definite (or semidefinite) matrix; a scalar means ``M * I``,
+    a length-n vector a diagonal matrix."""
     arr = real_array(name, M)
     if arr.ndim == 0:
         arr = arr * np.eye(n)
@@ -122,8 +119,7 @@ def integer(name: str, x, lowest: int, highest: int | None = None) -> int:
 
 
 def tolerance(name: str, x, *, lowest: float = 0.0, highest: float = 0.1, size: int | None = None):
-    """A solver tolerance, every entry above ``lowest`` (> 0) and at most ``highest``; a scalar, or with
-    ``size`` also a vector of that length. Above 0.1 the solution may err by the size of the state."""
+    """A solver tolerance in (lowest, highest]: a scalar, or with ``size`` also a vector of that length."""
     arr = vector(name, x, size) if size is not None and np.ndim(x) == 1 else finite_scalar(name, x)
     if np.any(arr <= lowest if lowest == 0 else arr < lowest) or np.any(arr > highest):
         floor = "> 0" if lowest == 0 else f">= {lowest:.3g}"
@@ -140,8 +136,7 @@ def positive_or_inf(name: str, x) -> float:
 
 
 def time_grid(name: str, times, t_final: float, max_points: int) -> np.ndarray:
-    """A strictly increasing grid of 1 to ``max_points`` times in [0, t_final]; a last time at most
-    4 ulp above t_final (``np.arange`` rounding) is read as t_final."""
+    """A strictly increasing grid of 1 to ``max_points`` times in [0, t_final] (4 ulp over reads as it)."""
     arr = vector(name, times)
     if not 1 <= arr.shape[0] <= max_points:
         raise ValueError(f"{name} must hold 1 to {max_points} times, got {arr.shape[0]}")
@@ -158,8 +153,7 @@ def time_grid(name: str, times, t_final: float, max_points: int) -> np.ndarray:
 
 
 def returned(what: str, x, shape: tuple, like: str = "") -> np.ndarray:
-    """A value a callable returned, as a finite float array of exactly ``shape`` (never broadcast);
-    ``what`` says who returned it ("the controller's tau"), ``like`` what fixes the shape."""
+    """``what`` a callable returned as a finite float array of exactly ``shape``; ``like`` says why."""
     arr = real_array(what, x)
     if arr.shape != shape:
         got = f"a scalar {reprlib.repr(x)}" if arr.ndim == 0 else f"shape {arr.shape}"
@@ -171,19 +165,18 @@ def returned(what: str, x, shape: tuple, like: str = "") -> np.ndarray:
 
 def value(cls):
     """Class decorator: ``cls`` becomes an immutable value, a frozen dataclass whose ``__post_init__``
-    checks the arguments and sets what it derives with :func:`derive`. A later assignment raises, saying
-    how to make a new one; it pickles as its arguments, so derived data is rebuilt on load."""
+    checks the arguments and sets what it derives with :func:`derive`; it pickles as its arguments."""
     cls = dataclasses.dataclass(frozen=True, eq=False, repr="__repr__" not in cls.__dict__)(cls)
     cls.__setattr__ = cls.__delattr__ = _refuse
     cls.__reduce__ = lambda self: (functools.partial(type(self), **_arguments(self)), ())
     return cls
 
 
-def readonly(arr):
+def readonly(arr, dtype=None):
     """A read-only copy of the array ``arr`` (anything else as it is): no entry can change under a check."""
     if not isinstance(arr, np.ndarray):
         return arr
-    arr = np.array(arr)
+    arr = np.array(arr, dtype=dtype)
     arr.flags.writeable = False
     return arr
 
@@ -191,10 +184,7 @@ def readonly(arr):
 def derive(obj, **attrs) -> None:
     """Set ``attrs`` on a value in its ``__post_init__``, arrays as read-only float copies."""
     for name, v in attrs.items():
-        if isinstance(v, np.ndarray):
-            v = np.array(v, dtype=float)
-            v.flags.writeable = False
-        object.__setattr__(obj, name, v)
+        object.__setattr__(obj, name, readonly(v, float))
 
 
 def _arguments(obj) -> dict:

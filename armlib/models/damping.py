@@ -1,5 +1,4 @@
-"""Viscous damping in the regressor (Problem 3): a constant D enters the model linearly, so its free
-entries d are extra parameters, with columns Y_D(q'_r) d = D q'_r that ``DampedModel`` appends to Y."""
+"""Viscous damping in the regressor (Problem 3): D's free entries d are parameters, Y_D(q'_r) d = D q'_r."""
 
 from __future__ import annotations
 
@@ -17,20 +16,19 @@ KINDS = ("symmetric", "diagonal")
 
 
 def _free_entries(n: int, kind: str) -> list[tuple[int, int]]:
-    """The (i, j) of D's free entries in the order of d: the upper triangle row by row, or the diagonal."""
+    """The (i, j) of D's free entries in the order of d."""
     return [(i, j) for i in range(n) for j in range(i, n if kind == "symmetric" else i + 1)]
 
 
 def damping_regressor(n: int, kind: str = "symmetric"):
-    """The damping columns Y_D(q'_r) = (D q'_r).jacobian(d), derived and checked by sympy (eq:p3-regressor).
+    """The damping columns Y_D(q'_r) = (D q'_r).jacobian(d) of eq:p3-regressor.
 
     Parameters
     ----------
     n : int
         The number of joints, at least 1.
     kind : {"symmetric", "diagonal"}
-        D = D^T with the p = n (n + 1) / 2 entries of its upper triangle, row by row (d11, d12, ...,
-        dnn), or a diagonal D with the p = n entries d11, ..., dnn.
+        D = D^T, d its upper triangle row by row (p = n (n + 1) / 2), or diagonal (p = n).
 
     Returns
     -------
@@ -41,13 +39,6 @@ def damping_regressor(n: int, kind: str = "symmetric"):
     ------
     ValueError
         If n or kind breaks those rules.
-
-    Examples
-    --------
-    >>> damping_regressor(2)[0]
-    Matrix([
-    [dqr1, dqr2,    0],
-    [   0, dqr1, dqr2]])
     """
     if not isinstance(kind, str) or kind not in KINDS:  # checked before the cache sees it
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
@@ -69,8 +60,7 @@ def _damping_regressor(n: int, kind: str):
 
 @value
 class DampedModel(_Regressor):
-    """``base``'s regressor extended by the damping columns, Y = [Y_base, Y_D(q'_r)] (eq:p3-regressor),
-    with ``n`` the base's, ``n_params`` the base's plus the p damping parameters; an immutable value.
+    """``base``'s regressor extended by the damping columns, Y = [Y_base, Y_D(q'_r)] (eq:p3-regressor).
 
     Parameters
     ----------
@@ -105,8 +95,7 @@ class DampedModel(_Regressor):
                _Y_D=sp.lambdify(list(dqr), Y_D.tolist(), modules="math"))
 
     def parameters(self, D=None) -> np.ndarray:
-        """[base.a, d(D)] for a damping matrix D (default ``base.D``, or zero if the base has none);
-        ValueError unless D is symmetric positive semidefinite (and diagonal for kind "diagonal")."""
+        """[base.a, d(D)] for a damping matrix D (default ``base.D``, or zero), checked against kind."""
         n = self.n
         D = getattr(self.base, "D", None) if D is None else D
         D = np.zeros((n, n)) if D is None else spd_matrix("D", D, n, allow_semidefinite=True)
@@ -133,8 +122,7 @@ class DampedModel(_Regressor):
         return (type(self), getattr(self.base, "symbolic_key", type(self.base)), self.n, self.kind)
 
     def symbolic_regressor(self):
-        """(Y expression, (q, q', q'_r, q''_r) symbols): [Y_base, Y_D] on the base's symbols, for
-        armlib.sim.fused; AttributeError if the base has no symbolic regressor."""
+        """(Y expression, (q, q', q'_r, q''_r) symbols) of [Y_base, Y_D], for armlib.sim.fused."""
         Y_base, (q, dq, dqr, ddqr) = self.base.symbolic_regressor()
         Y_D, _, _, dqr_D = damping_regressor(self.n, self.kind)
         return Y_base.row_join(Y_D.xreplace(dict(zip(dqr_D, dqr)))), (q, dq, dqr, ddqr)

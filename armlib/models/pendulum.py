@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
@@ -10,7 +9,7 @@ import sympy as sp
 
 from . import symbolic
 from .arm import _Regressor
-from .._checks import derive, positive_scalar, value, vector
+from .._checks import derive, positive_scalar, value
 
 __all__ = ["Pendulum"]
 
@@ -36,8 +35,6 @@ def _numeric():
 @value
 class Pendulum(_Regressor):
     """``J q'' + b q'|q'| + mgl sin q = tau`` with a = [J, b, mgl] (eq:p4-model), an immutable value.
-
-    ``Y(q, dq, dqr, ddqr) = [q''_r, q'|q'|, sin q]`` (eq:p4-Y): ``Y a = J q''_r + b q'|q'| + mgl sin q``.
 
     Parameters
     ----------
@@ -80,15 +77,6 @@ class Pendulum(_Regressor):
         """(q'' expression, (q, q', tau) symbols, parameter symbols, their values), for armlib.sim.fused."""
         return (*_symbolic_forward(), (self.J, self.b, self.mgl))
 
-    def H(self, q) -> np.ndarray:
-        """The 1 x 1 inertia [[J]]."""
-        return np.array([[self.J]])
-
     def forward(self, q, dq, tau) -> np.ndarray:
         """q'' from the model, generated from the same expression as Y; unchecked, the simulator's path."""
         return np.array([self._fn[1](q[0], dq[0], tau[0], self.J, self.b, self.mgl)])
-
-    def energy(self, q, dq) -> float:
-        """1/2 J q'^2 + mgl (1 - cos q); b q'|q'| dissipates it at the rate b |q'|^3."""
-        q, dq = vector("q", q, 1)[0], vector("dq", dq, 1)[0]
-        return 0.5 * self.J * dq**2 + self.mgl * (1 - math.cos(q))

@@ -1,6 +1,5 @@
-"""The sympy derivations, done once and cached (immutable): the one source of every formula the book
-shows and runs. Conventions (book/notation.md): q1 from the +x axis, each later angle relative to the
-previous link, gravity along -y."""
+"""The sympy derivations, cached, the one source of every formula the book shows and runs (book/notation.md:
+q1 from the +x axis, each later angle relative to the previous link, gravity along -y)."""
 
 from __future__ import annotations
 
@@ -16,9 +15,7 @@ __all__ = ["planar_kinematics", "planar_dynamics", "christoffel_C", "two_link_pa
            "two_link_regressor", "pendulum_regressor", "vector_symbols", "matrix_symbols"]
 
 Kinematics = namedtuple("Kinematics", "n q dq l lc m I gravity phi position jacobian com")
-Kinematics.__doc__ = "Symbols and forward kinematics of an n-link planar arm, made by planar_kinematics."
 Dynamics = namedtuple("Dynamics", "kin H C g kinetic potential")
-Dynamics.__doc__ = "H(q), C(q, q'), g(q) of a planar arm and its energies, made by planar_dynamics."
 
 
 def _name(name) -> str:
@@ -28,7 +25,7 @@ def _name(name) -> str:
 
 
 def vector_symbols(name: str, n: int) -> sp.Matrix:
-    """An n x 1 column of real symbols name1, ..., name<n>: a generic vector for an identity.
+    """An n x 1 column of real symbols name1, ..., name<n>.
 
     Parameters
     ----------
@@ -45,27 +42,22 @@ def vector_symbols(name: str, n: int) -> sp.Matrix:
     ------
     ValueError
         If name or n breaks its rule.
-
-    Examples
-    --------
-    >>> vector_symbols("q", 2).T
-    Matrix([[q1, q2]])
     """
     # one by one: sympy's range syntax would read "x21:3" (name "x2") as the empty range 21..2
     return sp.Matrix([sp.Symbol(f"{_name(name)}{i + 1}", real=True) for i in range(integer("n", n, 1))])
 
 
 def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: bool = False) -> sp.Matrix:
-    """A rows x cols matrix of real symbols name_ij, indexed from 1 as the book writes entries.
+    """A rows x cols matrix of real symbols name_ij, indexed from 1.
 
     Parameters
     ----------
     name : str
         The prefix, non-empty.
     rows, cols : int
-        The shape, at least 1 (``cols`` defaults to ``rows``); from 10 on, indices read ``name_1,11``.
+        The shape, at least 1 (``cols`` defaults to ``rows``); from 10 on, entries read ``name_1,11``.
     symmetric : bool
-        Name the entries with i <= j only and mirror them (square only).
+        Mirror the entries with i <= j (square only).
 
     Returns
     -------
@@ -75,13 +67,6 @@ def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: boo
     ------
     ValueError
         If an argument breaks its rule.
-
-    Examples
-    --------
-    >>> matrix_symbols("K", 2, symmetric=True)
-    Matrix([
-    [K_11, K_12],
-    [K_12, K_22]])
     """
     name, rows = _name(name), integer("rows", rows, 1)
     cols = rows if cols is None else integer("cols", cols, 1)
@@ -98,8 +83,7 @@ def matrix_symbols(name: str, rows: int, cols: int | None = None, symmetric: boo
 
 @lru_cache(maxsize=None, typed=True)  # typed: True (== 1) is refused, not served from the cache
 def planar_kinematics(n: int) -> Kinematics:
-    """Forward kinematics of an n-link planar arm: ``position[k] = sum_{j<=k} l_j (cos phi_j, sin phi_j)``
-    with ``phi_j = q_1 + ... + q_j`` (book/notation.md), and its Jacobian, by sympy.
+    """Forward kinematics of an n-link planar arm and its Jacobian, ``phi_j = q_1 + ... + q_j``.
 
     Parameters
     ----------
@@ -109,19 +93,12 @@ def planar_kinematics(n: int) -> Kinematics:
     Returns
     -------
     Kinematics
-        ``q``, ``dq`` (n x 1); the symbols ``l``, ``lc``, ``m``, ``I`` (n each: lengths, joint to centre
-        of mass distances, masses, inertias about the centre of mass) and ``gravity``; ``phi``;
-        ``position[k]``, ``jacobian[k]`` for k = 0 (the base) to n; ``com``, each centre of mass.
+        Symbols (lc: joint to centre of mass, I: about it); position[k], jacobian[k] for k = 0 to n.
 
     Raises
     ------
     ValueError
         If n is not a positive integer.
-
-    Examples
-    --------
-    >>> planar_kinematics(2).position[2].T
-    Matrix([[l1*cos(q1) + l2*cos(q1 + q2), l1*sin(q1) + l2*sin(q1 + q2)]])
     """
     integer("n", n, 1)
     q = sp.ImmutableMatrix(sp.symbols(f"q1:{n + 1}", real=True))
@@ -139,8 +116,7 @@ def planar_kinematics(n: int) -> Kinematics:
 
 
 def christoffel_C(H: sp.Matrix, q: sp.Matrix, dq: sp.Matrix) -> sp.Matrix:
-    """C(q, q') of eq:model from the Christoffel symbols of H, so that dH/dt - 2C is skew-symmetric:
-    ``C_ij = sum_k 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) q'_k``.
+    """C(q, q') of eq:model from the Christoffel symbols of H: dH/dt - 2C is skew-symmetric.
 
     Parameters
     ----------
@@ -152,12 +128,6 @@ def christoffel_C(H: sp.Matrix, q: sp.Matrix, dq: sp.Matrix) -> sp.Matrix:
     Returns
     -------
     sympy.Matrix
-
-    Examples
-    --------
-    >>> q, dq = vector_symbols("q", 1), vector_symbols("dq", 1)
-    >>> christoffel_C(sp.Matrix([[2 + sp.cos(q[0])]]), q, dq)
-    Matrix([[-dq1*sin(q1)/2]])
     """
     return sp.Matrix(H.shape[0], H.shape[0], lambda i, j: sum(
         sp.Rational(1, 2) * (H[i, j].diff(q[k]) + H[i, k].diff(q[j]) - H[j, k].diff(q[i])) * dq[k]
@@ -166,11 +136,7 @@ def christoffel_C(H: sp.Matrix, q: sp.Matrix, dq: sp.Matrix) -> sp.Matrix:
 
 @lru_cache(maxsize=None, typed=True)
 def planar_dynamics(n: int) -> Dynamics:
-    """H(q), C(q, q'), g(q) of eq:model for an n-link planar arm in the vertical plane.
-
-    ``H = sum_k m_k Jv_k^T Jv_k + I_k Jw_k^T Jw_k``: column j of Jv_k sums ``r_a u_a^perp`` over
-    j <= a <= k (r_a = l_a, r_k = lc_k), and ``u_a^perp . u_b^perp = cos(phi_a - phi_b)`` keeps H
-    compact. C is christoffel_C(H), g = dP/dq.
+    """H(q), C(q, q') (christoffel_C), g(q) = dP/dq of eq:model for an n-link planar arm.
 
     Parameters
     ----------
@@ -180,18 +146,12 @@ def planar_dynamics(n: int) -> Dynamics:
     Returns
     -------
     Dynamics
-        ``kin`` (the Kinematics), ``H``, ``C``, ``g``, ``kinetic`` = 1/2 q'^T H q' and ``potential``
-        P = sum_k m_k g y_ck.
+        kin (the Kinematics), H, C, g, kinetic 1/2 q'^T H q', potential P = sum_k m_k g y_ck.
 
     Raises
     ------
     ValueError
         If n is not a positive integer.
-
-    Examples
-    --------
-    >>> planar_dynamics(1).H
-    Matrix([[I1 + lc1**2*m1]])
     """
     kin = planar_kinematics(n)
     H = sp.zeros(n, n)
@@ -220,16 +180,9 @@ def two_link_parameters():
     a : tuple of sympy.Symbol
         a1, ..., a5.
     defs : mapping
-        Read-only: ``a1 = m1 lc1^2 + m2 l1^2 + I1``, ``a2 = m2 lc2^2 + I2``, ``a3 = m2 l1 lc2``,
-        ``a4 = (m1 lc1 + m2 l1) g``, ``a5 = m2 lc2 g``.
+        Read-only, each a_i in the physical symbols, e.g. ``a3 = m2 l1 lc2``.
     eliminate : tuple of sympy.Symbol
         (I1, I2, lc2, lc1, g), the physical symbols they replace.
-
-    Examples
-    --------
-    >>> a, defs, _ = two_link_parameters()
-    >>> defs[a[2]]
-    l1*lc2*m2
     """
     k = planar_kinematics(2)
     (m1, m2), (l1, _), (lc1, lc2), (I1, I2), g0 = k.m, k.l, k.lc, k.I, k.gravity
@@ -241,18 +194,12 @@ def two_link_parameters():
 
 @lru_cache(maxsize=None)
 def two_link_regressor():
-    """Y(q, q', q'_r, q''_r) of eq:regressor for the two-link arm, ``Y a = H q''_r + C q'_r + g``: the
-    Jacobian in a once two_link_parameters is solved for its physical symbols, checked free of them.
+    """Y(q, q', q'_r, q''_r) of eq:regressor for the two-link arm: ``Y a = H q''_r + C q'_r + g``.
 
     Returns
     -------
     Y, a, dqr, ddqr : sympy.ImmutableMatrix
         The 2 x 5 regressor, the symbols a1..a5, and those of q'_r and q''_r.
-
-    Examples
-    --------
-    >>> two_link_regressor()[0][:, 4].T      # a5's column: gravity on link 2
-    Matrix([[cos(q1 + q2), cos(q1 + q2)]])
     """
     d = planar_dynamics(2)
     dqr = sp.Matrix(sp.symbols("dqr1:3", real=True))
@@ -270,8 +217,7 @@ def two_link_regressor():
 
 @lru_cache(maxsize=None)
 def pendulum_regressor():
-    """The pendulum's regressor ``Y = [q''_r, q'|q'|, sin q]`` of eq:p4-Y, the Jacobian of the model
-    ``J q''_r + b q'|q'| + mgl sin q`` (eq:p4-model) in a = (J, b, mgl).
+    """The pendulum's regressor Y of eq:p4-Y: ``Y a = J q''_r + b q'|q'| + mgl sin q``, a = (J, b, mgl).
 
     Returns
     -------
@@ -279,11 +225,6 @@ def pendulum_regressor():
         1 x 3 and 3 x 1.
     symbols : tuple
         (q, dq, dqr, ddqr).
-
-    Examples
-    --------
-    >>> pendulum_regressor()[0]
-    Matrix([[ddqr, dq*Abs(dq), sin(q)]])
     """
     q, dq, dqr, ddqr = sp.symbols("q dq dqr ddqr", real=True)
     J, b, mgl = sp.symbols("J b mgl", positive=True)

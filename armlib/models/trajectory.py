@@ -19,8 +19,7 @@ _ALLOWED = (sp.Symbol, sp.Rational, sp.Float, sp.Add, sp.Mul, sp.Pow, type(sp.pi
 
 
 def _expression(name: str, e) -> sp.Expr:
-    """One joint's q_d(t) as a sympy expression in armlib's ``t``, which a string's t or a user's own
-    symbol named t means; anything else is a ValueError that names it and says what is allowed."""
+    """One joint's q_d(t) as a sympy expression in armlib's ``t`` (also a string's or a symbol named t)."""
     try:
         expr = sp.parse_expr(e, local_dict={"t": t}) if isinstance(e, str) else sp.sympify(e, strict=True)
     except (sp.SympifyError, SyntaxError, TypeError, ValueError) as exc:
@@ -43,21 +42,15 @@ def _expression(name: str, e) -> sp.Expr:
 
 @value
 class Trajectory:
-    """q_d(t), q'_d(t), q''_d(t) from sympy expressions in ``armlib.models.trajectory.t``, an immutable
-    value; sympy takes the derivatives, so only q_d is written down.
+    """q_d(t), q'_d(t), q''_d(t) from sympy expressions of q_d in ``armlib.models.trajectory.t``; it has
+    ``n`` and the sympy matrices ``q_d``, ``dq_d``, ``ddq_d``.
 
     Parameters
     ----------
     exprs : expression, str, or sequence of them
-        q_d, one per joint, in t (a string such as ``"2*(1 - exp(-t))"``, or a symbol of one's own
-        named t, is read in armlib's t), with no function but those of FUNCTIONS.
+        q_d, one per joint, in t (a string's t, or a symbol named t, is read as armlib's t).
     name : str
         A label for messages.
-
-    Attributes
-    ----------
-    n : int
-    q_d, dq_d, ddq_d : sympy.ImmutableMatrix
 
     Raises
     ------
@@ -66,13 +59,8 @@ class Trajectory:
 
     Examples
     --------
-    >>> from sympy import exp
-    >>> ref = Trajectory([2 * (1 - exp(-t)), 3 * (1 - exp(-2 * t))])
-    >>> qd, dqd, ddqd = ref(0.0)
-    >>> dqd, ddqd
+    >>> Trajectory(["2*(1 - exp(-t))", "3*(1 - exp(-2*t))"])(0.0)[1:]
     (array([2., 6.]), array([ -2., -12.]))
-    >>> Trajectory("t**2")(3.0)[0]
-    array([9.])
     """
 
     exprs: tuple
@@ -97,8 +85,7 @@ class Trajectory:
                _vector=sp.lambdify(t, flat, modules="numpy", cse=True))
 
     def __call__(self, t: float):
-        """(q_d, q'_d, q''_d) at one time t, each of shape (n,); ValueError unless t is a finite real
-        number and the trajectory is finite there."""
+        """(q_d, q'_d, q''_d) at one time t, each of shape (n,); ValueError where not finite."""
         t = finite_scalar("t", t)
         try:
             v = np.array(self._scalar(t))
@@ -111,8 +98,7 @@ class Trajectory:
         return v[:n], v[n:2 * n], v[2 * n:]
 
     def evaluate(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q'_d, q''_d) on a grid of times, each of shape (len(times), n); ValueError unless the
-        times are a 1-D array of finite reals and the trajectory is finite on them."""
+        """(q_d, q'_d, q''_d) on a grid of times, each (len(times), n); ValueError where not finite."""
         times = vector("times", times)
         with np.errstate(all="ignore"):
             cols = [np.broadcast_to(np.asarray(v), times.shape) for v in self._vector(times)]
@@ -155,11 +141,6 @@ class Trajectory:
         ------
         ValueError
             If A or w is empty, not finite, or the shapes disagree.
-
-        Examples
-        --------
-        >>> Trajectory.sinusoids([[1.0, 0.5]], [[1.0, 2.0]])(0.0)[1]      # A_1 w_1 + A_2 w_2
-        array([2.])
         """
         A = np.atleast_2d(real_array("amplitudes", amplitudes))
         w = np.atleast_2d(real_array("frequencies", frequencies))
