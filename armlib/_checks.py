@@ -9,10 +9,6 @@ import reprlib
 
 import numpy as np
 
-__all__ = ["real_array", "vector", "positive_vector", "spd_matrix", "positive_scalar", "finite_scalar",
-           "flag", "integer", "tolerance", "positive_or_inf", "time_grid", "returned", "value", "derive",
-           "readonly"]
-
 
 def real_array(name: str, x) -> np.ndarray:
     """``x`` as a float array of any shape; None, strings, bools and complex numbers are refused."""

@@ -25,13 +25,11 @@ def _lambdify(args, expr):
 
 
 def _parameter_symbols(k) -> list:
-    """The arm's parameter symbols in the order of ``PlanarArm._par``: l, lc, m, I, gravity."""
     return [*k.l, *k.lc, *k.m, *k.I, k.gravity]
 
 
 @lru_cache(maxsize=None)
 def _numeric(n: int) -> dict:
-    """The generated functions of an n-link arm (for n = 2 with the regressor and grouped parameters)."""
     d = symbolic.planar_dynamics(n)
     k = d.kin
     qs, dqs, par = list(k.q), list(k.dq), _parameter_symbols(k)
@@ -58,7 +56,6 @@ def _specialised(n: int, par: tuple):
 
 @lru_cache(maxsize=None)
 def _symbolic_forward(n: int):
-    """q'' = H^-1 (tau - C q' - D q' - g) with symbolic parameters and D."""
     d = symbolic.planar_dynamics(n)
     k = d.kin
     tau = sp.Matrix(sp.symbols(f"tau1:{n + 1}", real=True))
@@ -94,8 +91,7 @@ class PlanarArm:
     Parameters
     ----------
     l, m, lc, I : array_like
-        One entry per link (1 to 6): lengths, masses, distances from joint i to link i's centre of
-        mass (may be 0), inertias about the centre of mass; positive, at most ``LARGEST``.
+        Per link (1 to 6), > 0, <= LARGEST: lengths, masses, joint to centre of mass (may be 0), inertias.
     gravity : float
         Non-negative (0 is the horizontal plane).
     D : array_like, optional
@@ -108,8 +104,7 @@ class PlanarArm:
 
     Examples
     --------
-    >>> arm = PlanarArm(l=[1, 1], m=[1, 1], lc=[0.5, 0.5], I=[0.1, 0.1])
-    >>> arm.g([0.0, 0.0])          # (m1 lc1 + m2 l1 + m2 lc2) g, m2 lc2 g
+    >>> PlanarArm(l=[1, 1], m=[1, 1], lc=[0.5, 0.5], I=[0.1, 0.1]).g([0.0, 0.0])
     array([19.62 ,  4.905])
     """
 
@@ -194,8 +189,7 @@ class PlanarArm:
 
 @value
 class TwoLinkArm(PlanarArm, _Regressor):
-    """The book's reference plant: a two-link PlanarArm with the grouped parameters ``a`` and regressor
-    ``Y`` of eq:regressor.
+    """The book's reference plant: a two-link PlanarArm with the grouped parameters a and Y of eq:regressor.
 
     Parameters
     ----------

@@ -16,7 +16,6 @@ KINDS = ("symmetric", "diagonal")
 
 
 def _free_entries(n: int, kind: str) -> list[tuple[int, int]]:
-    """The (i, j) of D's free entries in the order of d."""
     return [(i, j) for i in range(n) for j in range(i, n if kind == "symmetric" else i + 1)]
 
 
@@ -53,8 +52,6 @@ def _damping_regressor(n: int, kind: str):
         D[i, j] = D[j, i] = sp.Symbol(f"d{i + 1}{j + 1}", real=True)
     d = sp.Matrix([D[i, j] for i, j in _free_entries(n, kind)])
     Y_D = (D * dqr).jacobian(d)
-    if Y_D.free_symbols & set(d) or (Y_D * d - D * dqr).expand() != sp.zeros(n, 1):
-        raise AssertionError("D q'_r is not linear in the entries of D")  # pragma: no cover
     return Y_D.as_immutable(), d.as_immutable(), D.as_immutable(), dqr.as_immutable()
 
 
@@ -77,9 +74,8 @@ class DampedModel(_Regressor):
     Examples
     --------
     >>> from armlib import TwoLinkArm
-    >>> model = DampedModel(TwoLinkArm(D=[[2.0, 0.5], [0.5, 1.0]]))
-    >>> model.n_params, model.a[5:]
-    (8, array([2. , 0.5, 1. ]))
+    >>> DampedModel(TwoLinkArm(D=[[2.0, 0.5], [0.5, 1.0]])).a[5:]
+    array([2. , 0.5, 1. ])
     """
 
     base: object

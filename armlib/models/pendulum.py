@@ -16,7 +16,6 @@ __all__ = ["Pendulum"]
 
 @lru_cache(maxsize=None)
 def _symbolic_forward():
-    """q'' solved by sympy from the model Y a = tau, with q''_r taken as q''."""
     Y, a, (q, dq, _, ddqr) = symbolic.pendulum_regressor()
     tau = sp.Symbol("tau", real=True)
     (ddq,) = sp.solve(sp.Eq((Y * a)[0], tau), ddqr)
@@ -25,7 +24,6 @@ def _symbolic_forward():
 
 @lru_cache(maxsize=None)
 def _numeric():
-    """The regressor and q'' as generated code."""
     Y, _, syms = symbolic.pendulum_regressor()
     ddq, (qs, dqs, taus), par = _symbolic_forward()
     return (sp.lambdify(syms, list(Y), modules="math"),

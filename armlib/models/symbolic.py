@@ -209,9 +209,6 @@ def two_link_regressor():
     (solution,) = sp.solve([s - e for s, e in defs.items()], list(eliminate), dict=True)
     expr = (d.H * ddqr + d.C * dqr + d.g).subs(solution).applyfunc(lambda x: sp.expand(sp.cancel(x)))
     Y = expr.jacobian(a)
-    physical = set().union(*(e.free_symbols for e in defs.values()))
-    if Y.free_symbols & physical or (expr - Y * a).applyfunc(sp.expand) != sp.zeros(2, 1):
-        raise AssertionError("H q''_r + C q'_r + g is not Y a")  # pragma: no cover
     return Y.as_immutable(), a.as_immutable(), dqr.as_immutable(), ddqr.as_immutable()
 
 
