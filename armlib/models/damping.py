@@ -1,7 +1,5 @@
 """Viscous damping in the regressor (Problem 3): D's free entries d are parameters, Y_D(q'_r) d = D q'_r."""
 
-from __future__ import annotations
-
 from functools import lru_cache
 
 import numpy as np

@@ -1,7 +1,5 @@
 """The pendulum of Problem 4: J q'' + b q'|q'| + mgl sin q = tau."""
 
-from __future__ import annotations
-
 from functools import lru_cache
 
 import numpy as np

@@ -1,8 +1,6 @@
 """The sympy derivations, cached, the one source of every formula the book shows and runs (book/notation.md:
 q1 from the +x axis, each later angle relative to the previous link, gravity along -y)."""
 
-from __future__ import annotations
-
 from collections import namedtuple
 from functools import lru_cache
 from types import MappingProxyType

@@ -1,7 +1,5 @@
 """Reference trajectories q_d(t), with q'_d and q''_d differentiated by sympy."""
 
-from __future__ import annotations
-
 import numpy as np
 import sympy as sp
 
