@@ -1,9 +1,6 @@
-"""Adaptive controllers in the sign convention of book/notation.md.
+"""Adaptive controllers (book/notation.md): q~ = q - q_d, q'_r = q'_d - Lambda q~, s = q~' + Lambda q~.
 
-q~ = q - q_d, q'_r = q'_d - Lambda q~, s = q' - q'_r = q~' + Lambda q~. Each law is
-written once, in ``_law``, with operations numpy arrays and sympy matrices share: the
-controller's call runs it on numbers, ``symbolic_law`` on the symbols the simulator's
-fused code is generated from (the protocol of :mod:`armlib.sim.protocol`).
+Each law is written once, in ``_law``, on numbers and on sympy symbols (:mod:`armlib.sim.protocol`).
 """
 
 from __future__ import annotations
@@ -11,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .._checks import flag, readonly, spd_matrix, value, vector
+from .._checks import derive, flag, readonly, spd_matrix, value, vector
 from ..models.symbolic import matrix_symbols
 from .projection import check_bounds, excursion
 
@@ -48,16 +45,11 @@ class _SlidingAdaptive:
                 raise ValueError(f"a_hat0 must lie in the admissible set (lower = {lower}, upper = {upper}); "
                                  f"a_hat0 = {new['a_hat0']} lies {gap:.3g} outside")
             new["bounds"] = (readonly(lower), readonly(upper))
-        for name, v in new.items():
-            object.__setattr__(self, name, readonly(v))
+        derive(self, **new)
 
     n = property(lambda self: self.model.n)
-
-    @property
-    def z0(self) -> np.ndarray:
-        """The initial state: the estimate a^(0) when adapting, else empty (a^ stays a_hat0)."""
-        return self.a_hat0.copy() if self.adapt else np.zeros(0)
-
+    #: the initial state: the estimate a^(0) when adapting, else empty (a^ stays a_hat0)
+    z0 = property(lambda self: self.a_hat0.copy() if self.adapt else np.zeros(0))
     gains = property(lambda self: {name: getattr(self, name) for name in self.gain_names})
 
     @staticmethod
@@ -72,8 +64,7 @@ class _SlidingAdaptive:
         return qt, dqt, dqr, ddqr, s
 
     def _law(self, q, dq, a_hat, ref, regressor, G):
-        """(tau, a^') from the law; ``regressor`` and gains ``G`` are passed in
-        so that the same lines run on numbers and on symbols."""
+        """(tau, a^'); ``regressor`` and the gains ``G`` passed in, to run on numbers or symbols."""
         qt, dqt, dqr, ddqr, s = self._errors(q, dq, ref, G["Lambda"])
         Y = regressor(q, dq, dqr, ddqr)
         tau = Y @ a_hat + self._feedback(qt, dqt, s, G)
@@ -90,11 +81,11 @@ class _SlidingAdaptive:
         regressor : callable
             ``regressor(q, dq, q'_r, q''_r) -> Y``.
         G : dict
-            The gains, one per name of :attr:`gain_names`.
+            The gains, one per name of :attr:`gain_names` (else ValueError).
 
         Returns
         -------
-        (tau, a^'), a^' the nominal update -P Y^T s; a ValueError if G lacks a gain.
+        (tau, a^'), a^' the nominal update -P Y^T s.
         """
         missing = [name for name in self.gain_names if name not in G]
         if missing:
@@ -111,7 +102,6 @@ class _SlidingAdaptive:
         """s = q~' + Lambda q~ on arrays of shape (N, n)."""
         return dq_tilde + q_tilde @ self.Lambda.T
 
-    # -- the symbolic form (armlib.sim.protocol) ------------------------------
     @property
     def symbolic_key(self):
         model = self.model
@@ -127,8 +117,8 @@ class _SlidingAdaptive:
         return parts
 
     def symbolic_law(self, q, dq, ref):
-        """(tau, dz, z, inputs): ``_law`` on the symbols q, dq, ref; z the estimate's symbols (when
-        adapting), inputs the symbols that stand for :meth:`symbolic_values`."""
+        """(tau, dz, z, inputs): ``_law`` on symbols; z the estimate's (when adapting), inputs the
+        symbols of :meth:`symbolic_values`."""
         Y_expr, (yq, ydq, ydqr, yddqr) = self.model.symbolic_regressor()
         a = sp.Matrix(sp.symbols(f"ahat_0:{self.model.n_params}", real=True))
         G = {name: matrix_symbols(name, *getattr(self, name).shape) for name in self.gain_names}

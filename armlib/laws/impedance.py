@@ -4,22 +4,21 @@
     tau = g(q) - J_e^T F_e - J_2^T F_2 - K_q q'                         (eq:p1-law, eq:p1-fix)
           + N^T(q) (-K_n (q - q_0) - D_n q')                             (eq:p1-posture)
 
-with x~ = x(q) - x_d and N^T = H n n^T / (n^T H n) the dynamically consistent projector onto
-the self-motion direction n(q) of a four-link arm (Khatib 1987). The law is written once, in
-:func:`two_spring_law`, on operations numpy arrays, complex numbers and sympy matrices share.
+with x~ = x(q) - x_d and N^T = H n n^T / (n^T H n) projecting onto the self-motion direction n(q)
+of a four-link arm (Khatib 1987). :func:`two_spring_law` runs on real, complex or sympy values.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from functools import lru_cache
+from functools import lru_cache, partialmethod
 
 import numpy as np
 import sympy as sp
 
 from ..models import symbolic
 from ..models.symbolic import matrix_symbols, vector_symbols
-from .._checks import flag, readonly, real_array, spd_matrix, value, vector
+from .._checks import derive, flag, real_array, spd_matrix, value, vector
 
 __all__ = ["TwoSpringImpedance", "self_motion_direction", "two_spring_law"]
 
@@ -39,7 +38,8 @@ def _arm(n: int, par: tuple, numeric: bool):
 class _Arm:
     def __init__(self, mats, q, dq, numeric):
         self.mats, self.q, self.dq = mats, q, dq
-        self._fn = {k: sp.lambdify(list(q), list(M), modules="numpy") for k, M in mats.items()} if numeric else None
+        self._fn = None if not numeric else {k: sp.lambdify(list(q), list(M), modules="numpy")
+                                             for k, M in mats.items()}
 
     def get(self, name, q):
         M = self.mats[name]
@@ -51,17 +51,14 @@ class _Arm:
     def points(self, q):
         return tuple(self.get(k, q) for k in ("x_e", "x_2", "J_e", "J_2"))
 
-    def H(self, q):
-        return self.get("H", q)
-
-    def g(self, q):
-        return self.get("g", q)
+    H = partialmethod(get, "H")
+    g = partialmethod(get, "g")
 
     def batch(self, name, Q):
         """``name`` ("x_e", "J_e", "H", ...) at every row of Q: an array (N, rows[, cols])."""
         r, c = self.mats[name].shape
-        out = np.stack([np.broadcast_to(np.asarray(e, dtype=float), Q.shape[:1]) for e in self._fn[name](*Q.T)],
-                       axis=-1)
+        cols = self._fn[name](*Q.T)
+        out = np.stack([np.broadcast_to(np.asarray(e, dtype=float), Q.shape[:1]) for e in cols], axis=-1)
         return out.reshape(Q.shape[0], r, c) if c > 1 else out
 
 
@@ -137,7 +134,6 @@ def two_spring_law(q, dq, arm, G, gravity: bool = False):
     return tau
 
 
-# ----------------------------------------------------------------------------
 @value
 class TwoSpringImpedance:
     """tau = g(q) - J_e^T F_e - J_2^T F_2 - K_q q' + N^T (-K_n (q - q_0) - D_n q').
@@ -186,7 +182,7 @@ class TwoSpringImpedance:
     gravity: bool = False
     #: no state, no reference: simulate(arm, ctrl, T, q0)
     needs_reference = False
-    symbolic_covers = ("__call__", "_law")
+    symbolic_covers = ("__call__",)
 
     def __post_init__(self):
         model = self.model
@@ -209,8 +205,7 @@ class TwoSpringImpedance:
         if self.q_0 is not None:
             new["q_0"] = vector("q_0", self.q_0, n)
         new["gravity"] = flag("gravity", self.gravity)
-        for k, v in new.items():
-            object.__setattr__(self, k, readonly(v))
+        derive(self, **new)
 
     n = property(lambda self: self.model.n)
     z0 = property(lambda self: np.zeros(0))
@@ -224,19 +219,9 @@ class TwoSpringImpedance:
 
     gains = property(lambda self: {name: getattr(self, name) for name in self.gain_names})
 
-    # -- the law ----------------------------------------------------------------
-    def _law(self, q, dq, arm, G):
-        """tau of eq:p1-law (+ eq:p1-fix, eq:p1-posture): :func:`two_spring_law`."""
-        return two_spring_law(q, dq, arm, G, self.gravity)
-
     def __call__(self, t, q, dq, z, ref):
-        return self._law(q, dq, self._num, self.gains), z
+        return two_spring_law(q, dq, self._num, self.gains, self.gravity), z
 
-    def law(self, q, dq, arm, G):
-        """The law on values of the caller's choosing: ``arm`` as for :func:`two_spring_law`."""
-        return self._law(q, dq, arm, G)
-
-    # -- the symbolic form (armlib.sim.protocol) --------------------------------
     symbolic_key = property(lambda self: (type(self), self.n, self.gain_names, self.gravity,
                                           _parameters(self.model)))
 
@@ -244,11 +229,11 @@ class TwoSpringImpedance:
         return [("the controller", self, "symbolic_law", self.symbolic_covers)]
 
     def symbolic_law(self, q, dq, ref):
-        """(tau, dz, z, inputs): ``_law`` on the symbolic arm in the symbols q, dq; no state."""
+        """(tau, dz, z, inputs): the law on the symbolic arm in the symbols q, dq; no state."""
         arm = _arm(self.n, _parameters(self.model), False)
         G = {k: (vector_symbols(k, v.shape[0]) if v.ndim == 1 else matrix_symbols(k, *v.shape))
              for k, v in self.gains.items()}
-        tau = self._law(arm.q, arm.dq, arm, G)
+        tau = two_spring_law(arm.q, arm.dq, arm, G, self.gravity)
         if list(q) != list(arm.q) or list(dq) != list(arm.dq):
             tau = tau.xreplace(dict(zip([*arm.q, *arm.dq], [*q, *dq])))
         return list(tau), [], [], [s for k in self.gain_names for s in G[k]]
@@ -256,7 +241,6 @@ class TwoSpringImpedance:
     def symbolic_values(self) -> list:
         return [float(v) for k in self.gain_names for v in getattr(self, k).ravel()]
 
-    # -- what the chapter measures -------------------------------------------
     def forces(self, q, dq):
         """(F_e, F_2) at one state (eq:p1-forces)."""
         q, dq = vector("q", q, self.n), vector("dq", dq, self.n)
@@ -286,8 +270,7 @@ class TwoSpringImpedance:
 
     def V(self, Q, dQ):
         """eq:p1-V along a trajectory: 1/2 q'^T H q' + the springs' energies (no posture term)."""
-        self._no_posture("V")
-        Q, dQ = self._trajectory(Q), self._trajectory(dQ, "dQ")
+        Q, dQ = self._without_posture("V", Q, dQ)
         ee, e2 = self.task_errors(Q)
         H = self._num.batch("H", Q)
         return 0.5 * (np.einsum("ti,tij,tj->t", dQ, H, dQ) + np.einsum("ti,ij,tj->t", ee, self.K_pe, ee)
@@ -295,8 +278,7 @@ class TwoSpringImpedance:
 
     def V_dot(self, Q, dQ):
         """eq:p1-Vdot (with eq:p1-fix's -q'^T K_q q' if K_q is set) along a trajectory."""
-        self._no_posture("V_dot")
-        Q, dQ = self._trajectory(Q), self._trajectory(dQ, "dQ")
+        Q, dQ = self._without_posture("V_dot", Q, dQ)
         ve = np.einsum("tij,tj->ti", self._num.batch("J_e", Q), dQ)
         v2 = np.einsum("tij,tj->ti", self._num.batch("J_2", Q), dQ)
         out = -np.einsum("ti,ij,tj->t", ve, self.K_de, ve) - np.einsum("ti,ij,tj->t", v2, self.K_d2, v2)
@@ -304,27 +286,25 @@ class TwoSpringImpedance:
             out -= np.einsum("ti,ij,tj->t", dQ, self.K_q, dQ)
         return out
 
-    def _no_posture(self, what):
+    def _without_posture(self, what, Q, dQ):
         if self.K_n is not None or self.D_n is not None:
             raise ValueError(f"{what}: eq:p1-V is the storage function of the law without the "
                              "posture term (K_n, D_n); none is claimed with it")
+        return self._trajectory(Q), self._trajectory(dQ, "dQ")
 
     def linearisation(self, q_eq):
-        """(K, D) = (-d tau/dq, -d tau/dq') at (q_eq, q' = 0), for eq:p1-linear.
-
-        By the complex step: ``_law`` on complex numbers, d tau/dx_i = Im tau(x + i h e_i) / h
-        with h = 1e-30, exact to rounding. With ``gravity=True`` K contains -dg/dq, which the
-        plant's own g cancels. ValueError where the law is not finite (the posture term's
-        projector is singular where links 2 to 4 and the tip are in one line).
+        """(K, D) = (-d tau/dq, -d tau/dq') at (q_eq, q' = 0), for eq:p1-linear, by the complex step
+        (h = 1e-30, exact to rounding). With ``gravity=True`` K contains -dg/dq. ValueError where the
+        law is not finite (the posture projector is singular: links 2 to 4 and the tip in one line).
         """
         q_eq = vector("q_eq", q_eq, self.n)
         if self.K_n is not None or self.D_n is not None:
             self.self_motion(q_eq)  # the posture term's projector: a ValueError where it is singular
-        arm, G, h = self._num, self.gains, 1e-30
+        h, eye = 1e-30, np.eye(self.n)
         with np.errstate(all="ignore"):
             zero = np.zeros(self.n, dtype=complex)
-            K = np.column_stack([self._law(q_eq + 1j * h * e, zero, arm, G).imag / h for e in np.eye(self.n)])
-            D = np.column_stack([self._law(q_eq + 0j, 1j * h * e, arm, G).imag / h for e in np.eye(self.n)])
+            K = np.column_stack([self(0, q_eq + 1j * h * e, zero, None, None)[0].imag / h for e in eye])
+            D = np.column_stack([self(0, q_eq + 0j, 1j * h * e, None, None)[0].imag / h for e in eye])
         if not (np.isfinite(K).all() and np.isfinite(D).all()):
             raise ValueError(f"q_eq must be a posture where the law is differentiable; at q_eq = {q_eq} "
                              "it is not finite (links 2 to 4 and the tip in one line?)")

@@ -1,10 +1,8 @@
 """Parameter projection onto known bounds (Problem 4, eq:p4-projection).
 
-The nominal update ``u = -P Y^T s`` is kept component by component, except where
-the estimate sits on (or beyond) a bound and ``u`` points out of the set; there
-the update is zero. With ``P`` diagonal, ``a~^T P^-1 (project(u) - u) <= 0`` for
-every true ``a`` in the set, which is all the Lyapunov argument needs. An estimate
-beyond a bound (an integrator's overshoot) counts as on it: it may move back only.
+The nominal update ``u = -P Y^T s`` is zeroed in each component where the estimate is on (or beyond)
+a bound and ``u`` points out; with ``P`` diagonal, ``a~^T P^-1 (project(u) - u) <= 0`` for every
+true ``a`` in the set, all the Lyapunov argument needs.
 """
 
 from __future__ import annotations
@@ -13,7 +11,7 @@ import numpy as np
 
 from .._checks import positive_scalar, real_array
 
-__all__ = ["project", "check_bounds", "excursion", "stopped", "projected", "held"]
+__all__ = ["project", "check_bounds", "excursion", "stopped", "held"]
 
 
 def _array(name: str, x, n: int | None) -> np.ndarray:
@@ -27,9 +25,8 @@ def _array(name: str, x, n: int | None) -> np.ndarray:
 
 
 def check_bounds(lower, upper, n: int):
-    """``(lower, upper or None)`` as length-n arrays, or a ValueError naming the bad one.
-
-    No NaN, no ``+inf`` in ``lower`` nor ``-inf`` in ``upper``, and ``upper >= lower``.
+    """``(lower, upper or None)`` as length-n arrays: no NaN, no +inf in lower nor -inf in upper,
+    upper >= lower (else a ValueError naming the bad one).
 
     >>> check_bounds(0.0, None, 1)
     (array([0.]), None)
@@ -57,25 +54,16 @@ def excursion(a, lower, upper) -> float:
 
 
 def stopped(a_hat, u, lower, upper):
-    """Where eq:p4-projection stops the update: (on or below lower with u < 0,
-    on or above upper with u > 0), two boolean arrays. Arguments unchecked."""
+    """Where eq:p4-projection stops the update (unchecked): (a^ <= lower and u < 0, a^ >= upper and u > 0)."""
     on_lower = (a_hat <= lower) & (u < 0)
     if upper is None:
         return on_lower, np.zeros_like(on_lower)
     return on_lower, (a_hat >= upper) & (u > 0)
 
 
-def projected(a_hat, u, lower, upper):
-    """The update of eq:p4-projection, arguments unchecked (see :func:`project`)."""
-    on_lower, on_upper = stopped(a_hat, u, lower, upper)
-    return np.where(on_lower | on_upper, 0.0, u)
-
-
 def held(a_hat, u, dt, lower, upper):
-    """a^ after ``dt`` of a^' = projected(a^, u) with ``u`` held constant, from a^ in the set.
-
-    Each component moves at u_i until it reaches its bound and stays there: the exact
-    solution is ``clip(a^ + dt u, lower, upper)``. Arguments unchecked.
+    """a^ after ``dt`` of the projected a^' with ``u`` held constant, from a^ in the set (unchecked):
+    exactly ``clip(a^ + dt u, lower, upper)``.
 
     >>> held(np.array([0.5, 2.0]), np.array([-1.0, 1.0]), 1.0, np.zeros(2), None)
     array([0., 3.])
@@ -125,4 +113,5 @@ def project(a_hat, u, lower, upper=None, *, tol=None) -> np.ndarray:
         if gap > tol:
             raise ValueError(f"a_hat must lie within tol = {tol:.3g} of the admissible set (lower = "
                              f"{lower}, upper = {upper}); a_hat = {a_hat} lies {gap:.3g} outside")
-    return projected(a_hat, u, lower, upper)
+    on_lower, on_upper = stopped(a_hat, u, lower, upper)
+    return np.where(on_lower | on_upper, 0.0, u)

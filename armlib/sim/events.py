@@ -1,12 +1,10 @@
 """The projection's switching located as solver events (Problem 4, eq:p4-projection).
 
-Each component of the estimate is, between two switches, either *free* (a^'_i = u_i, the
-nominal update) or *held* on its bound (a^'_i = 0), so the solver only integrates smooth
-right-hand sides. A free component that reaches its bound is stopped there; a held one is
-released when u_i points back into the set. Both are checked at every step end, output time
-and (for a held one) every stage that finds u_i pointing inward, and located by ``brentq``
-on the step's dense output after probing the interval, so the first of several sign changes
-is found. A sign change that starts and ends between two checks can still go unseen.
+Between switches each estimate component is *free* (a^'_i = u_i) or *held* on its bound (a^'_i = 0),
+so the solver integrates only smooth right-hand sides. A free component reaching its bound is stopped;
+a held one is released when u_i points back in. Both are checked at step ends, output times and (held)
+stages that see u_i inward, and located by ``brentq`` on the dense output after probing the interval
+for the first sign change; one that starts and ends between two checks can go unseen.
 """
 
 from __future__ import annotations
@@ -26,6 +24,7 @@ _RELEASE_XTOL = 1e-12
 _PROBES = 8  # interior probes of the interval in which a switch is sought
 _LEVELS = 4  # how often the probes zoom in towards a switch that looks immediate
 _RETRIES = 4  # how often a step that stops a component just released is tried again, shorter
+_DONE = "The solver successfully reached the end of the integration interval."
 
 
 @dataclass(frozen=True)
@@ -61,12 +60,9 @@ def _solver_class(method):
 def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: str = "DOP853",
                     rtol: float = 1e-3, atol: float = 1e-6, max_step: float = np.inf,
                     max_switches: int = 100_000) -> ProjectedSolution:
-    """Integrate ``y' = fun(t, y)`` with ``y[z_start:z_start + p]`` projected onto the box.
-
-    ``fun`` returns the nominal derivative; ``bounds = (lower, upper or None)`` as for
-    :func:`armlib.laws.projection.project`, of length p, with y0's estimate inside. Output on
-    ``t_eval``; ``status`` 0 on success, -1 when the solver failed or more than ``max_switches``
-    switches were needed (the message says which).
+    """Integrate ``y' = fun(t, y)`` (the nominal derivative) with ``y[z_start:z_start + p]`` projected
+    onto ``bounds = (lower, upper or None)`` of length p, y0's estimate inside. Output on ``t_eval``;
+    ``status`` 0 on success, -1 when the solver failed or needed more than ``max_switches`` switches.
     """
     cls = _solver_class(method)
     y = np.array(y0, dtype=float)
@@ -102,31 +98,24 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
     while True:
         held = held_lo | held_hi
         zero = zi[held]
-        # while a component is held, the solver's own evaluations (its stages) are
-        # watched for its update turning inward between the step's checks (a held
-        # estimate does not limit the steps); their times become checks too
+        # the stages of a step are watched for a held component's update turning inward
+        # (a held estimate does not limit the steps); their times become checks too
         inward = np.where(held_lo, 1.0, np.where(held_hi, -1.0, 0.0))[held]
         last, hints = {}, []
 
-        def rhs(t, x, zero=zero, last=last):
+        def rhs(t, x, zero=zero, last=last, hints=hints, inward=inward):
             d = nominal(t, x)
             last.update(t=t, y=x, u=d[zi])
-            d[zero] = 0.0
-            return d
-
-        def rhs_held(t, x, zero=zero, last=last, hints=hints, inward=inward):
-            d = nominal(t, x)
-            last.update(t=t, y=x, u=d[zi])
-            if (inward * d[zero] > 0).any():
+            if zero.size and (inward * d[zero] > 0).any():
                 hints.append(t)
             d[zero] = 0.0
             return d
 
-        # after a switch, go on with the last accepted step size: a fresh initial-step
-        # guess can be far too long for a stiff loop (an explicit stage then overflows)
+        # after a switch, go on with the last step size: a fresh guess can be far too long
+        # for a stiff loop (an explicit stage then overflows)
         first = None if h_last is None else min(h_last, t_end - t0)
-        solver = cls(rhs_held if zero.size else rhs, t0, y, t_end, rtol=rtol, atol=atol,
-                     max_step=max_step, first_step=first if first and first > 0 else None)
+        solver = cls(rhs, t0, y, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                     first_step=first if first and first > 0 else None)
         event = None
         while event is None:
             hints.clear()
@@ -149,8 +138,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             Y = sol(checks) if sol is not None else solver.y[:, None]
             if sol is None:
                 sol = _Lazy(solver)
-            # the nominal update at the same times, if any component is held (its
-            # steps can be long: a held estimate does not limit them)
+            # the nominal update at the checks too, if any component is held
             U = [nominal(tc, Y[:, j])[zi] for j, tc in enumerate(checks[:-1])] if zero.size else []
             U = np.column_stack([*U, u_new])
             event = _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi,
@@ -159,12 +147,10 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
                 out[:, k:m] = Y[:, np.searchsorted(checks, outs)]
                 k = m
                 if solver.status == "finished":
-                    return done(0, "The solver successfully reached the end of the integration interval.")
+                    return done(0, _DONE)
         t_s, i, kind, side = event
-        # a component stopped at the very instant it was released (where its update
-        # turned inward) is the step's interpolation error, not a switch: a loose rtol
-        # lets RK45's or Radau's dense output dip below the bound just after the
-        # release. The step is tried again, 16 times shorter, up to _RETRIES times.
+        # a component stopped at the instant it was released is the dense output's error (a loose
+        # rtol lets RK45's or Radau's dip below the bound): the step is tried again, 16 times shorter
         last_sw = switches[-1] if switches else None
         if (kind == "hold" and t_s == t0 and retries < _RETRIES and last_sw is not None
                 and (last_sw.t, last_sw.i, last_sw.kind) == (t0, i, "release")):
@@ -194,7 +180,7 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
         t0 = t_s
         if t0 >= t_end:
             out[:, k:] = y[:, None]
-            return done(0, "The solver successfully reached the end of the integration interval.")
+            return done(0, _DONE)
 
 
 class _Lazy:
@@ -217,11 +203,15 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
     """
     found = []
     held = held_lo | held_hi
+
+    def window(mask):  # the first check that shows a switch, and the interval before it
+        j = int(np.flatnonzero(mask.any(axis=0))[0])
+        return j, (checks[j - 1] if j else t_old), checks[j]
+
     gap = np.minimum(A - lower[:, None], upper[:, None] - A)
     out = ~held[:, None] & (gap < 0)
     if out.any():  # a free component crossed its bound
-        j = int(np.flatnonzero(out.any(axis=0))[0])
-        left, right = (checks[j - 1] if j else t_old), checks[j]
+        j, left, right = window(out)
         for i in np.flatnonzero(out[:, j]):
             below = A[i, j] < lower[i]
             bound, sign = (lower[i], 1.0) if below else (upper[i], -1.0)
@@ -233,28 +223,23 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
     sign = np.where(held_lo, 1.0, -1.0)  # the sign of u_i that points into the set
     inward = held[:, None] & (sign[:, None] * U > 0)
     if inward.any():  # a held component's update turned inward
-        j = int(np.flatnonzero(inward.any(axis=0))[0])
-        left, right = (checks[j - 1] if j else t_old), checks[j]
+        j, left, right = window(inward)
         for i in np.flatnonzero(inward[:, j]):
 
             def g(t, i=i):
                 return -sign[i] * nominal(t, sol(t))[zi[i]]  # >= 0 while u_i points out
 
-            # the release time needs less precision: the estimate does not move while
-            # u_i is near zero, so an error dt in it changes a^ by about u_i' dt^2 / 2
+            # less precision: an error dt in the release time changes a^ by about u_i' dt^2 / 2
             t_s = _first_root(g, left, right, xtol=_RELEASE_XTOL)
             found.append((t_s, int(i), "release", "lower" if held_lo[i] else "upper"))
     return min(found) if found else None
 
 
 def _first_root(g, left, right, xtol=4 * _EPS):
-    """The first time in [left, right] at which g turns negative (g >= 0 at ``left`` up to
-    rounding, g < 0 at the check ``right``).
-
-    g is probed at _PROBES points first, so that of several sign changes the first is taken;
-    when g is zero at ``left`` and negative at the first probe, the probes zoom in towards
-    ``left`` (_LEVELS times) before the switch is taken to be at ``left``; ``right`` when no
-    probe is negative (g(right) differs from the check by rounding).
+    """The first time in [left, right] at which g turns negative (g >= 0 at ``left`` up to rounding,
+    g < 0 at the check ``right``). g is probed at _PROBES points so that the first sign change is taken;
+    zero at ``left`` and negative at the first probe, the probes zoom in (_LEVELS times) before ``left``
+    is taken; ``right`` when no probe is negative (g(right) differs from the check by rounding).
     """
     g_left = max(g(left), 0.0)
     hi = right

@@ -1,10 +1,7 @@
 """How a simulation fails: the right-hand side as the solver sees it, and the error that says why.
 
-:class:`Watch` wraps the loop's right-hand side: it counts evaluations against the work cap,
-keeps the last time at which the derivative was finite, and turns an arithmetic error or a
-non-finite derivative into a :class:`Stop`. :func:`report` turns a Stop into the
-:class:`SimulationError` the caller sees: the time reached, the size of the state there,
-whether it blew up (:data:`BLOW_UP`), and why.
+:class:`Watch` wraps the right-hand side (work cap, last finite time, errors into a :class:`Stop`);
+:func:`report` turns a Stop into the :class:`SimulationError` the caller sees.
 """
 
 from __future__ import annotations
@@ -54,11 +51,9 @@ class Stop(Exception):
 
 
 class Watch:
-    """The right-hand side ``f`` as the solver sees it: ``rhs(t, x)``, with the work cap.
-
-    Counts evaluations (``max_nfev``; the clock, ``max_seconds``, every thousand), raises a
-    :class:`Stop` on an arithmetic error or a non-finite derivative (``bad(t, x, d)`` then
-    says which piece, or None), and keeps ``t_good``, the last time whose derivative was finite.
+    """The right-hand side ``f`` as the solver sees it, ``rhs(t, x)``: counts evaluations against
+    ``max_nfev`` (the clock every thousand), raises a :class:`Stop` on an arithmetic error or a
+    non-finite derivative (``bad(t, x)`` says which piece), keeps ``t_good``, the last finite time.
     """
 
     CHECK_EVERY = 1000
@@ -103,7 +98,8 @@ class Watch:
         """A Stop at the state x (copied: odeint lends its own buffer) at time t (``at_t``: an
         evaluation that raised, or the work cap), else at the last time the derivative was finite."""
         x = None if x is None else np.array(x, dtype=float)
-        return Stop(reason, detail, t if (at_t or reason != "non-finite") and t is not None else self.t_good, x)
+        at = t if (at_t or reason != "non-finite") and t is not None else self.t_good
+        return Stop(reason, detail, at, x)
 
 
 def report(stop, t_final, method, ref_at, x0, n) -> SimulationError:

@@ -1,11 +1,9 @@
-"""Fused closed-loop right-hand sides, generated from the pieces' symbolic forms.
+"""Fused closed-loop right-hand sides, generated from the pieces' symbolic forms (:mod:`.protocol`).
 
-The controller's law runs once on sympy symbols (the same lines that run on numbers), with
-the plant's symbolic forward dynamics and the reference's expressions, and ``lambdify`` makes
-one scalar function with shared subexpressions. The values (gains, plant parameters) are
-arguments, so a new gain reuses the code; those exactly zero are substituted before code
-generation (the code is cached per pattern of zeros). Without a symbolic plant, only the
-controller is fused, and the plant's own ``forward`` gives q''. See :mod:`armlib.sim.protocol`.
+The law runs once on sympy symbols with the plant's symbolic forward dynamics and the reference, and
+``lambdify`` makes one function with shared subexpressions. The values (gains, plant parameters) are
+arguments; those exactly zero are substituted (code cached per pattern of zeros). Without a symbolic
+plant only the controller is fused, and the plant's ``forward`` gives q''.
 """
 
 from __future__ import annotations
@@ -116,7 +114,8 @@ def compile_closed_loop(plant, controller, reference):
     if (key, mask) not in _CACHE:
         _CACHE[key, mask] = _generate(built, mask)
     f_rhs, f_tau = _CACHE[key, mask]
-    return FusedLoop(f_rhs, f_tau, tuple(v for v in values if v != 0.0), plant.n, None if whole else plant), None
+    kept = tuple(v for v in values if v != 0.0)
+    return FusedLoop(f_rhs, f_tau, kept, plant.n, None if whole else plant), None
 
 
 def reference_code(reference):

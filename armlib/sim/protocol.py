@@ -1,8 +1,9 @@
-"""The protocol between :func:`armlib.sim.simulate` and the pieces of a loop, written once
-(:class:`GenericLoop` says what each piece must provide, :func:`overridden` when a symbolic form
-may stand for it), and the generic loop that calls the pieces one by one."""
+"""The protocol between :func:`armlib.sim.simulate` and a loop's pieces (:class:`GenericLoop`, which
+calls them one by one; :func:`overridden`: when a symbolic form may stand for a piece)."""
 
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
@@ -18,21 +19,17 @@ REFERENCE = ("the reference", "q_d", ("__call__", "evaluate"))
 
 def overridden(piece, declared: str, methods) -> str | None:
     """The first of ``methods`` that ``piece``'s class overrides below the class declaring its
-    symbolic form ``declared`` (and below armlib's own class), or None when there is none.
-    """
+    symbolic form ``declared`` (and below armlib's own class), or None."""
     mro = type(piece).__mro__
     # the declaring class: where the name is a class attribute, else whose __init__ sets it
-    owner = next((c for c in mro if declared in vars(c)), None) or next(c for c in mro if "__init__" in vars(c))
+    owner = (next((c for c in mro if declared in vars(c)), None)
+             or next(c for c in mro if "__init__" in vars(c)))
     home = next((c for c in mro if c.__module__.split(".")[0] == "armlib"), owner)
     for name in methods:
         own = getattr(type(piece), name, None)
         if own is not getattr(owner, name, None) and own is not getattr(home, name, None):
             return name
     return None
-
-
-def _armlib(piece) -> bool:
-    return type(piece).__module__.split(".")[0] == "armlib"
 
 
 def _value(what, v, shape, like, t, finite=False, owner=""):
@@ -78,7 +75,8 @@ class GenericLoop:
         self.n, self.nz, self.plant, self.controller = n, nz, plant, controller
         self.ref_at, self.disturbance, self.limit = ref_at, disturbance, limit
         # armlib's own pieces run quietly (their values are checked); a user's warn as they would
-        self.quiet = {name: _armlib(piece) for name, piece in (("plant", plant), ("controller", controller))}
+        self.quiet = {name: type(piece).__module__.split(".")[0] == "armlib"
+                      for name, piece in (("plant", plant), ("controller", controller))}
         self.rhs, self.what = self.evaluate, ""
 
     def reference(self, t, finite=False):
@@ -92,18 +90,13 @@ class GenericLoop:
 
     def law(self, t, q, dq, z, ref, finite=False):
         """(tau, dz) the controller returns, checked, tau saturated by the limit."""
-        if self.quiet["controller"]:
-            with np.errstate(all="ignore"):
-                out = self.controller(t, q, dq, z, ref)
-        else:
-            out = self.controller(t, q, dq, z, ref)
-        if type(out) is not tuple or len(out) != 2:
-            if not (isinstance(out, (tuple, list)) and len(out) == 2):
-                got = f"an array of shape {np.shape(out)}" if isinstance(out, np.ndarray) else repr(out)
-                raise ValueError(f"the controller must return a pair (tau, dz), got {got} at t = {t:.6g} s "
-                                 "(a controller without a state returns (tau, z), z being empty)")
-        tau = _value("the controller's tau", out[0], (self.n,), "one torque per joint of the plant", t, finite,
-                     "controller")
+        out = self._run("controller", self.controller, t, q, dq, z, ref)
+        if not (isinstance(out, (tuple, list)) and len(out) == 2):
+            got = f"an array of shape {np.shape(out)}" if isinstance(out, np.ndarray) else repr(out)
+            raise ValueError(f"the controller must return a pair (tau, dz), got {got} at t = {t:.6g} s "
+                             "(a controller without a state returns (tau, z), z being empty)")
+        tau = _value("the controller's tau", out[0], (self.n,), "one torque per joint of the plant", t,
+                     finite, "controller")
         dz = _value("the controller's dz", out[1], (self.nz,), "like controller.z0", t, finite, "controller")
         return (tau if self.limit is None else self.limit(tau)), dz
 
@@ -113,12 +106,13 @@ class GenericLoop:
         return _value("the disturbance", self.disturbance(t, q, dq), (self.n,), "one torque per joint of the "
                       "plant", t, finite, "disturbance")
 
+    def _run(self, who, f, *args):
+        """``f(*args)``, quietly for armlib's own pieces (their values are checked)."""
+        with np.errstate(all="ignore") if self.quiet[who] else contextlib.nullcontext():
+            return f(*args)
+
     def accel(self, t, q, dq, tau, finite=False):
-        if self.quiet["plant"]:
-            with np.errstate(all="ignore"):
-                ddq = self.plant.forward(q, dq, tau)
-        else:
-            ddq = self.plant.forward(q, dq, tau)
+        ddq = self._run("plant", self.plant.forward, q, dq, tau)
         return _value("the plant's q''", ddq, (self.n,), "one per joint", t, finite, "plant")
 
     def evaluate(self, t, x, finite=False):
@@ -159,4 +153,4 @@ class GenericLoop:
             if type(exc) is ValueError and not arithmetic(exc):
                 return f"at t = {t:.6g} s {exc}"
             return f"at t = {t:.6g} s the {self.what} raised {type(exc).__name__}: {exc}"
-        return f"at t = {t:.6g} s the loop is not finite though each piece is (an overflow in the fused code?)"
+        return f"at t = {t:.6g} s the loop is not finite though each piece is (overflow in the fused code?)"
