@@ -151,13 +151,12 @@ class AdaptiveTracking(_SlidingAdaptive):
     Lambda, K_D, P : float or array_like
         SPD gains, n x n and n_params x n_params (a scalar k means k I, a vector a diagonal).
     a_hat0, adapt, bounds
-        The initial estimate (default zero); False holds a^ at a_hat0; (lower, upper or None) to
-        project the estimate onto (eq:p4-projection, with a diagonal P and a_hat0 inside).
+        The initial estimate (default 0); False holds a^ at a_hat0; (lower, upper or None) to project onto.
 
     Raises
     ------
     ValueError
-        For a gain that is not SPD, an a_hat0 of the wrong length or outside the bounds, bad bounds.
+        For a gain not SPD, an a_hat0 of the wrong length or outside the bounds, bad bounds, P not diagonal.
 
     Examples
     --------

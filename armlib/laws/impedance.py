@@ -73,22 +73,13 @@ def _scalar(x):
 
 
 def self_motion_direction(J_e):
-    """w(q) with [J_e; J_2] w = 0 for a four-link arm, not normalised (numbers or symbols).
-
-    J_2 has only a first column, so w_1 = 0 and (w_2, w_3, w_4) is the cross product of J_e's
-    rows' last three entries; it vanishes where links 2 to 4 and the tip are in one line.
+    """w(q) with [J_e; J_2] w = 0 for a four-link arm, not normalised (numbers or symbols): w_1 = 0,
+    (w_2, w_3, w_4) the cross product of J_e's rows' last three entries (zero if links 2-4 are in line).
     """
     a = [J_e[0, k] for k in (1, 2, 3)]
     b = [J_e[1, k] for k in (1, 2, 3)]
     w = [0, a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     return sp.Matrix(w) if isinstance(J_e, sp.MatrixBase) else np.array(w)
-
-
-def _null_space_torque(J_e, H, tau_0):
-    """N^T tau_0 = H w (w^T tau_0) / (w^T H w): tau_0 projected, dynamically consistent."""
-    w = self_motion_direction(J_e)
-    Hw = H @ w
-    return Hw * (_scalar(w.T @ tau_0) / _scalar(w.T @ Hw))
 
 
 def _forces(q, dq, arm, G):
@@ -128,7 +119,9 @@ def two_spring_law(q, dq, arm, G, gravity: bool = False):
             tau_0 = tau_0 - G["K_n"] @ (q - G["q_0"])
         if "D_n" in G:
             tau_0 = tau_0 - G["D_n"] @ dq
-        tau = tau + _null_space_torque(J_e, arm.H(q), tau_0)
+        w = self_motion_direction(J_e)  # N^T tau_0 = H w (w^T tau_0) / (w^T H w), dynamically consistent
+        Hw = arm.H(q) @ w
+        tau = tau + Hw * (_scalar(w.T @ tau_0) / _scalar(w.T @ Hw))
     if gravity:
         tau = tau + arm.g(q)
     return tau
@@ -147,14 +140,12 @@ class TwoSpringImpedance:
     K_pe, K_de, K_p2, K_d2 : float or array_like
         2 x 2 SPD (a scalar k means k I, a vector a diagonal).
     K_q, K_n, D_n, q_0, gravity : optional
-        n x n SPD joint damping, null-space spring (with its posture ``q_0``) and damper (four
-        links only); ``gravity=True`` adds the model's g(q).
+        n x n SPD joint damping, posture spring (to ``q_0``) and damper (four links); g(q) if ``gravity``.
 
     Raises
     ------
     ValueError
-        For a gain that is not SPD, a target not of length 2, K_n without q_0, a posture term
-        on an arm that is not four-link.
+        For a gain not SPD, a target not of length 2, K_n without q_0, a posture term not on four links.
 
     Examples
     --------

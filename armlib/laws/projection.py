@@ -79,8 +79,7 @@ def project(a_hat, u, lower, upper=None, *, tol=None) -> np.ndarray:
     a_hat, u : array_like
         The estimate and the nominal update, of one length p.
     lower, upper : array_like
-        The bounds, length p; entries of ``lower`` may be -inf, of ``upper`` +inf;
-        ``upper=None`` for none.
+        The bounds, length p (``lower`` may hold -inf, ``upper`` +inf or be None).
     tol : float, optional
         If given, an ``a_hat`` more than ``tol`` outside the set is refused.
 

@@ -9,15 +9,16 @@ for the first sign change; one that starts and ends between two checks can go un
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import functools
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.integrate
-from scipy.optimize import brentq
+from scipy.optimize import OptimizeResult, brentq
 
 from ..laws.projection import check_bounds, stopped
 
-__all__ = ["ProjectedSolution", "Switch", "solve_projected"]
+__all__ = ["Switch", "solve_projected"]
 
 _EPS = np.finfo(float).eps
 _RELEASE_XTOL = 1e-12
@@ -37,34 +38,18 @@ class Switch:
     bound: str
 
 
-@dataclass
-class ProjectedSolution:
-    """What ``solve_ivp`` returns, as far as armlib uses it, and the switches."""
-
-    t: np.ndarray
-    y: np.ndarray
-    status: int
-    message: str
-    nfev: int
-    switches: list = field(default_factory=list)
-
-
-def _solver_class(method):
+def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: str = "DOP853",
+                    rtol: float = 1e-3, atol: float = 1e-6, max_step: float = np.inf,
+                    max_switches: int = 100_000) -> OptimizeResult:
+    """Integrate ``y' = fun(t, y)`` (the nominal derivative) with ``y[z_start:z_start + p]`` projected
+    onto ``bounds = (lower, upper or None)`` of length p, y0's estimate inside. Returns, as solve_ivp,
+    t, y, status (0 on success, -1 when the solver failed or more than ``max_switches`` switches were
+    needed), message, nfev, and the list of :class:`Switch` ``switches``.
+    """
     cls = getattr(scipy.integrate, method, None) if isinstance(method, str) else None
     if not (isinstance(cls, type) and issubclass(cls, scipy.integrate.OdeSolver)):
         raise ValueError(f"method must name a solve_ivp method (e.g. 'DOP853') to locate the "
                          f"projection's switching, got {method!r}")
-    return cls
-
-
-def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: str = "DOP853",
-                    rtol: float = 1e-3, atol: float = 1e-6, max_step: float = np.inf,
-                    max_switches: int = 100_000) -> ProjectedSolution:
-    """Integrate ``y' = fun(t, y)`` (the nominal derivative) with ``y[z_start:z_start + p]`` projected
-    onto ``bounds = (lower, upper or None)`` of length p, y0's estimate inside. Output on ``t_eval``;
-    ``status`` 0 on success, -1 when the solver failed or needed more than ``max_switches`` switches.
-    """
-    cls = _solver_class(method)
     y = np.array(y0, dtype=float)
     t0, t_end = float(t_span[0]), float(t_span[1])
     p = np.atleast_1d(np.asarray(bounds[0], dtype=float)).shape[0]
@@ -81,19 +66,18 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
         calls[0] += 1
         return np.array(fun(t, x), dtype=float)
 
-    u0 = nominal(t0, y)[zi]
-    held_lo, held_hi = stopped(y[zi], u0, lower, upper)
+    held_lo, held_hi = stopped(y[zi], nominal(t0, y)[zi], lower, upper)
     y[zi] = np.where(held_lo, lower, np.where(held_hi, upper, y[zi]))
     out = np.empty((y.shape[0], t_eval.shape[0]))
     k = int(np.searchsorted(t_eval, t0, side="right"))
     out[:, :k] = y[:, None]
     switches: list[Switch] = []
-    stuck = 0  # switches in a row at one instant
+    stuck = retries = 0  # switches in a row at one instant; retries of the step after a release
     h_last = None  # the last accepted step size
-    retries = 0  # of the step after a release, see below
 
     def done(status, message):
-        return ProjectedSolution(t_eval, out, status, message, calls[0], switches)
+        return OptimizeResult(t=t_eval, y=out, status=status, message=message, nfev=calls[0],
+                              switches=switches)
 
     while True:
         held = held_lo | held_hi
@@ -134,14 +118,12 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             inner = [t for t in hints if t_old < t < t_new]
             if inner:
                 checks = np.union1d(checks, inner)
-            sol = solver.dense_output() if m > k or inner else None
-            Y = sol(checks) if sol is not None else solver.y[:, None]
-            if sol is None:
-                sol = _Lazy(solver)
+            dense = functools.cache(solver.dense_output)  # the step's interpolant, made when needed
+            Y = dense()(checks) if m > k or inner else solver.y[:, None]
             # the nominal update at the checks too, if any component is held
             U = [nominal(tc, Y[:, j])[zi] for j, tc in enumerate(checks[:-1])] if zero.size else []
             U = np.column_stack([*U, u_new])
-            event = _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi,
+            event = _first_event(dense, nominal, zi, lower, upper, held_lo, held_hi,
                                  t_old, checks, Y[zi], U)
             if event is None:
                 out[:, k:m] = Y[:, np.searchsorted(checks, outs)]
@@ -160,9 +142,9 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
         retries = 0
         m = int(np.searchsorted(t_eval, t_s, side="right"))
         if m > k:
-            out[:, k:m] = sol(t_eval[k:m])
+            out[:, k:m] = dense()(t_eval[k:m])
             k = m
-        y = np.array(sol(t_s), dtype=float)
+        y = np.array(dense()(t_s), dtype=float)
         # the switch's root is located to rounding; the bounds hold exactly
         y[zi] = np.clip(y[zi], lower, upper)
         if kind == "hold":
@@ -183,23 +165,11 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
             return done(0, _DONE)
 
 
-class _Lazy:
-    """The step's dense output, made only if an event needs it."""
-
-    def __init__(self, solver):
-        self._solver, self._sol = solver, None
-
-    def __call__(self, t):
-        if self._sol is None:
-            self._sol = self._solver.dense_output()
-        return self._sol(t)
-
-
-def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, U):
+def _first_event(dense, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, U):
     """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None.
 
-    ``A``, ``U``: the estimate and the nominal update at ``checks`` (``U`` only at the end when
-    none is held). The switch lies between the first check that shows it and the one before.
+    ``dense()`` is the step's interpolant; ``A``, ``U`` the estimate and the nominal update at ``checks``
+    (``U`` only at the end when none is held). The switch lies before the first check that shows it.
     """
     found = []
     held = held_lo | held_hi
@@ -217,7 +187,7 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
             bound, sign = (lower[i], 1.0) if below else (upper[i], -1.0)
 
             def g(t, i=i, bound=bound, sign=sign):
-                return sign * (sol(t)[zi[i]] - bound)  # >= 0 while in the set
+                return sign * (dense()(t)[zi[i]] - bound)  # >= 0 while in the set
 
             found.append((_first_root(g, left, right), int(i), "hold", "lower" if below else "upper"))
     sign = np.where(held_lo, 1.0, -1.0)  # the sign of u_i that points into the set
@@ -227,7 +197,7 @@ def _first_event(sol, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks
         for i in np.flatnonzero(inward[:, j]):
 
             def g(t, i=i):
-                return -sign[i] * nominal(t, sol(t))[zi[i]]  # >= 0 while u_i points out
+                return -sign[i] * nominal(t, dense()(t))[zi[i]]  # >= 0 while u_i points out
 
             # less precision: an error dt in the release time changes a^ by about u_i' dt^2 / 2
             t_s = _first_root(g, left, right, xtol=_RELEASE_XTOL)

@@ -22,11 +22,9 @@ LARGE_REFERENCE = (1e1, 1e3)
 class SimulationError(RuntimeError):
     """The solver did not reach t_final, or the fused code failed its check: says where and why.
 
-    Attributes: ``t_reached``, the last time at which the right-hand side was finite; ``q``,
-    ``dq``, the state where the run stopped; ``reason``, one of ``"blow-up"`` (the state left
-    any sensible range, :data:`BLOW_UP`), ``"non-finite"`` (a piece returned NaN or inf, or
-    raised an arithmetic error), ``"max_nfev"`` or ``"max_seconds"`` (the work cap),
-    ``"solver"`` (the solver gave up) and ``"self-check"`` (fused and generic loops disagree).
+    Attributes: ``t_reached`` (the last time the right-hand side was finite), ``q``, ``dq`` (the state
+    there), ``reason``: ``"blow-up"`` (:data:`BLOW_UP`), ``"non-finite"`` (NaN, inf or an arithmetic
+    error), ``"max_nfev"``, ``"max_seconds"``, ``"solver"`` or ``"self-check"`` (fused and generic differ).
     """
 
     def __init__(self, t_reached: float, t_final: float, message: str, reason: str = "solver",

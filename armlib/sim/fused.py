@@ -24,10 +24,8 @@ _CACHE: dict = {}
 
 @dataclass(frozen=True)
 class FusedLoop:
-    """A compiled closed loop: ``rhs(t, x)`` and ``tau(t_grid, X)`` with its values bound.
-
-    ``plant`` is None when q'' is part of the generated code, else the plant whose
-    ``forward`` turns the generated torque into q''."""
+    """A compiled closed loop: ``rhs(t, x)`` and ``tau(t_grid, X)`` with its values bound; ``plant``,
+    if not None, turns the generated torque into q'' (its ``forward``)."""
 
     f_rhs: object
     f_tau: object

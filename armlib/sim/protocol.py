@@ -51,30 +51,28 @@ def _value(what, v, shape, like, t, finite=False, owner=""):
 
 
 class GenericLoop:
-    """The loop's pieces called one by one, what each returns checked on every call (shape, real;
-    finiteness by the Watch, or here with ``finite``). What simulate asks of each piece:
+    """The pieces called one by one, each value checked (shape, real; finite by the Watch, or here
+    with ``finite``). What simulate asks of each piece:
 
     * plant: ``n`` (joints) and ``forward(q, dq, tau) -> q''``;
     * controller: ``n``, ``z0`` (its state's initial value, empty for none), ``needs_reference``,
-      ``bounds`` (None or (lower, upper or None): the simulator projects the state onto them,
-      eq:p4-projection) and ``__call__(t, q, dq, z, ref) -> (tau, dz)``, dz the nominal update;
+      ``bounds`` (None or (lower, upper or None), eq:p4-projection) and
+      ``__call__(t, q, dq, z, ref) -> (tau, dz)``, dz the nominal update;
     * reference: ``n``, ``__call__(t) -> (q_d, q'_d, q''_d)`` and ``evaluate(times)``;
     * disturbance: ``disturbance(t, q, dq) -> torque``.
 
-    The optional symbolic form, from which :mod:`armlib.sim.fused` generates one right-hand side:
-
-    * plant: ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)``;
-    * controller: ``symbolic_key`` (what the code depends on besides the values),
-      ``symbolic_law(q, dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()``
-      (the numbers ``inputs`` stand for) and ``symbolic_parts()``, (label, piece, its symbolic
-      method, the numeric methods it stands for) of the controller and its own pieces;
-    * reference: the sympy columns ``q_d``, ``dq_d``, ``ddq_d`` in ``armlib.models.trajectory.t``.
+    The optional symbolic form :mod:`armlib.sim.fused` generates one right-hand side from:
+    the plant's ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)``;
+    the controller's ``symbolic_key`` (what the code depends on besides the values), ``symbolic_law(q,
+    dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()`` (the numbers ``inputs``
+    stand for) and ``symbolic_parts()``, (label, piece, symbolic method, numeric methods it stands for)
+    of it and its own pieces; the reference's sympy ``q_d``, ``dq_d``, ``ddq_d`` in
+    ``armlib.models.trajectory.t``.
     """
 
     def __init__(self, n, nz, plant, controller, ref_at, disturbance, limit):
         self.n, self.nz, self.plant, self.controller = n, nz, plant, controller
         self.ref_at, self.disturbance, self.limit = ref_at, disturbance, limit
-        # armlib's own pieces run quietly (their values are checked); a user's warn as they would
         self.quiet = {name: type(piece).__module__.split(".")[0] == "armlib"
                       for name, piece in (("plant", plant), ("controller", controller))}
         self.rhs, self.what = self.evaluate, ""
@@ -107,7 +105,7 @@ class GenericLoop:
                       "plant", t, finite, "disturbance")
 
     def _run(self, who, f, *args):
-        """``f(*args)``, quietly for armlib's own pieces (their values are checked)."""
+        """``f(*args)``, quietly for armlib's own pieces (their values are checked); a user's warn."""
         with np.errstate(all="ignore") if self.quiet[who] else contextlib.nullcontext():
             return f(*args)
 

@@ -1,10 +1,7 @@
 """What lies between the control law and the plant: torque limits and a sampled, noisy sensor.
 
-``simulate(..., tau_max=L)`` gives the plant ``clip(tau, -L, L)`` (:class:`TorqueLimit`).
-``simulate(..., sensor=Sensor(rate, sigma_q, sigma_dq, seed))`` runs the controller as a digital
-one (:func:`run_sampled`): at t_k = k / rate it reads q and q' with Gaussian noise and evaluates
-the law; its torque and update are held until t_{k+1} (zero-order hold), the plant integrated
-by RK4 in between. With ``bounds`` the held update is projected as in the continuous loop.
+``simulate(..., tau_max=L)`` gives the plant ``clip(tau, -L, L)`` (:class:`TorqueLimit`);
+``simulate(..., sensor=Sensor(...))`` runs the controller as a digital one (:func:`run_sampled`).
 """
 
 from __future__ import annotations
@@ -13,7 +10,7 @@ import math
 
 import numpy as np
 
-from .._checks import integer, positive_scalar, positive_vector, readonly, real_array, value
+from .._checks import derive, integer, positive_scalar, positive_vector, real_array, value
 from ..laws.projection import held
 from .failures import Stop, arithmetic
 
@@ -53,7 +50,7 @@ class TorqueLimit:
 
     def __post_init__(self):
         n = integer("n", self.n, 1)
-        object.__setattr__(self, "tau_max", readonly(_per_joint("tau_max", self.tau_max, n, allow_zero=False)))
+        derive(self, tau_max=_per_joint("tau_max", self.tau_max, n, allow_zero=False))
 
     def __call__(self, tau):
         """The applied torque, for one torque vector or an array of them (time along axis 0)."""
@@ -88,9 +85,8 @@ class Sensor:
         for name in ("sigma_q", "sigma_dq"):  # their length against the arm's joints in noise()
             v = getattr(self, name)
             arr = _per_joint(name, v, np.size(v), allow_zero=True)
-            new[name] = float(arr[0]) if np.ndim(v) == 0 else readonly(arr)
-        for name, v in new.items():
-            object.__setattr__(self, name, v)
+            new[name] = float(arr[0]) if np.ndim(v) == 0 else arr
+        derive(self, **new)
 
     def noise(self, count: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The noise of ``count`` samples of an n-joint arm: (n_q, n_dq), each (count, n)."""
@@ -101,14 +97,12 @@ class Sensor:
 
 
 def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
-    """The digital loop of :class:`Sensor` from ``x0 = (q, q', z)``: (t_eval, X, tau, nfev).
+    """The digital loop from ``x0 = (q, q', z)``: (t_eval, X, tau, nfev), or a :class:`Stop`.
 
-    ``pieces`` is simulate's generic loop (:class:`armlib.sim.protocol.GenericLoop`); ``bounds``
-    the controller's (or None): the estimate then follows the projected update held over each
-    interval exactly (:func:`armlib.laws.projection.held`). ``X`` is the true state on
-    ``t_eval``, ``tau`` the torque the plant received there, ``nfev`` the plant's evaluations
-    (four per RK4 step), counted by ``watch`` against the work cap. A :class:`Stop` ends the run.
-    """
+    At t_k = k / rate the law reads q, q' with Gaussian noise; its torque and update are held until
+    t_{k+1} (the update projected exactly onto ``bounds``, :func:`armlib.laws.projection.held`), the
+    plant integrated by RK4 (its evaluations counted by ``watch``). ``X`` is the true state on
+    ``t_eval``, ``tau`` the torque the plant received there."""
     n = pieces.n
     h = 1.0 / sensor.rate
     samples = t_final * sensor.rate
@@ -118,14 +112,13 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
     count = max(1, math.ceil(samples - 1e-9))                    # hold intervals
     tol = max(1e-9 * min(h, t_final), 8 * np.spacing(t_final))   # times closer than this are one
     n_q, n_dq = sensor.noise(count, n)
-    held_tau = [None]
 
     def accel(t, q, dq):
         watch.nfev += 1
         if watch.nfev > watch.max_nfev or watch.nfev % watch.CHECK_EVERY == 0:
             watch.check_cap(t, np.concatenate((q, dq, z_k)))
         try:
-            a = pieces.accel(t, q, dq, held_tau[0] + pieces.push(t, q, dq))
+            a = pieces.accel(t, q, dq, tau_k + pieces.push(t, q, dq))  # the torque held since t_k
         except (ArithmeticError, ValueError) as exc:
             if not arithmetic(exc):
                 raise
@@ -168,7 +161,6 @@ def run_sampled(pieces, x0, t_eval, t_final, sensor, bounds, watch):
         if not (np.isfinite(tau_k).all() and np.isfinite(u).all()):
             raise Stop("non-finite", pieces.culprit(t, np.concatenate((q, dq, z))), t_k,
                        np.concatenate((q, dq, z)))
-        held_tau[0] = tau_k
         # the outputs in [t_k, t_end): the held torque; the last interval's also takes t_final
         last = k == count - 1
         while j < t_eval.shape[0] and (t_eval[j] < t_end - tol or last):

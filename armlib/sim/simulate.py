@@ -1,9 +1,7 @@
-"""One closed-loop simulator for every chapter: plant + controller + reference.
+"""One closed-loop simulator for every chapter: x = (q, q', z), z the controller's state (a^, or none).
 
-``simulate`` integrates x = (q, q', z), z being the controller's own state (an estimate a^, or
-nothing), and returns a :class:`SimResult` on an output grid. The pieces follow the protocol
-of :mod:`armlib.sim.protocol`; when every piece has a symbolic form and none is overridden, the
-right-hand side is the fused code of :mod:`armlib.sim.fused`, checked against the generic loop.
+The pieces follow :mod:`armlib.sim.protocol`; when each has a symbolic form and none is overridden,
+the right-hand side is the fused code of :mod:`armlib.sim.fused`, checked against the generic loop.
 """
 
 from __future__ import annotations
@@ -89,8 +87,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
     q0, dq0 : array_like
         The initial state (dq0 default zero); z starts at ``controller.z0``.
     n_out, t_eval
-        Output on ``n_out`` evenly spaced points (2 to 1e6, default 1001) or at the 1 to 1e6
-        increasing times ``t_eval`` in [0, t_final] (the last may exceed it by a few ulp); not both.
+        Output on ``n_out`` (2 to 1e6, default 1001) even points or 1 to 1e6 increasing times in [0, t_final].
     method : str, optional
         One of :data:`METHODS`; default odeint, or DOP853 for a controller with ``bounds``.
     rtol, atol, max_step : float
@@ -104,8 +101,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
     fused : bool
         False forces the generic loop, which the fused code is checked against.
     max_nfev, max_seconds
-        The work cap over the whole call: right-hand sides (four per RK4 step in a sampled
-        loop, one per output point for the torques) and wall time.
+        The work cap: right-hand sides (four per RK4 step if sampled, one per output torque), wall time.
 
     Returns
     -------
@@ -114,11 +110,9 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
     Raises
     ------
     ValueError
-        For a bad argument, or a piece that returns a value of the wrong shape or kind (named,
-        with the time and what was expected).
+        For a bad argument, or a piece that returns a value of the wrong shape or kind.
     SimulationError
-        When the run stops before t_final (work cap, blow-up, a non-finite value, the solver gives
-        up) or the fused code disagrees with the generic loop.
+        When the run stops before t_final, or the fused code disagrees with the generic loop.
     """
     n, z0 = _check_pieces(plant, controller, reference, disturbance)
     nz = z0.shape[0]
@@ -155,10 +149,9 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
         why = "a disturbance or a torque limit is not part of the fused code"
     elif fused:
         loop, why = compile_closed_loop(plant, controller, reference)
-    f = pieces.rhs if loop is None else loop.rhs
     if loop is not None:
         _check_fused(loop, pieces, reference, x0, t_final)
-    watch = Watch(f, max_nfev, max_seconds, pieces.culprit)
+    watch = Watch(pieces.rhs if loop is None else loop.rhs, max_nfev, max_seconds, pieces.culprit)
     solver = (method, x0, t_eval, t_final, rtol, atol, max_step, None if bounds is None else (2 * n, bounds))
     try:
         t_grid, X, nfev, switches = _integrate(watch, *solver)
@@ -179,8 +172,7 @@ def simulate(plant, controller, t_final, q0, dq0=None, *, reference=None, n_out=
 
 
 def _check_pieces(plant, controller, reference, disturbance):
-    """The loop's pieces fit together: the plant's n, the controller's n, a reference
-    where the controller needs one (and of the plant's n). Returns n and the controller's z0."""
+    """n and the controller's z0, once the pieces are checked to fit together (n, reference, bounds)."""
     n = getattr(plant, "n", None)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or not hasattr(plant, "forward"):
         raise ValueError(f"plant must provide n (its joints) and forward(q, dq, tau), got {plant!r}")
@@ -189,16 +181,14 @@ def _check_pieces(plant, controller, reference, disturbance):
     n_c = getattr(controller, "n", n)
     if n_c != n:
         raise ValueError(f"controller is built for {n_c} joints (controller.n), the plant has {n}")
-    if reference is None:
-        if getattr(controller, "needs_reference", False):
-            raise ValueError(f"{type(controller).__name__} tracks a reference: pass reference=, e.g. "
-                             f"armlib.Trajectory.constant(q0) to hold q0")
-    else:
-        if not (callable(reference) and hasattr(reference, "evaluate")):
-            raise ValueError("reference must be callable as reference(t) -> (q_d, q'_d, q''_d) and provide "
-                             f"evaluate(times), like armlib.Trajectory; got {reference!r}")
-        if getattr(reference, "n", n) != n:
-            raise ValueError(f"reference has {reference.n} joints, the plant {n}")
+    if reference is None and getattr(controller, "needs_reference", False):
+        raise ValueError(f"{type(controller).__name__} tracks a reference: pass reference=, e.g. "
+                         f"armlib.Trajectory.constant(q0) to hold q0")
+    if reference is not None and not (callable(reference) and hasattr(reference, "evaluate")):
+        raise ValueError("reference must be callable as reference(t) -> (q_d, q'_d, q''_d) and provide "
+                         f"evaluate(times), like armlib.Trajectory; got {reference!r}")
+    if reference is not None and getattr(reference, "n", n) != n:
+        raise ValueError(f"reference has {reference.n} joints, the plant {n}")
     if disturbance is not None and not callable(disturbance):
         raise ValueError(f"disturbance must be callable as disturbance(t, q, dq), got {disturbance!r}")
     z0 = vector("controller.z0", getattr(controller, "z0", np.zeros(0)))
@@ -212,8 +202,7 @@ def _check_pieces(plant, controller, reference, disturbance):
 
 
 def _reference_on(reference, times, n):
-    """(q_d, q'_d, q''_d) on ``times`` (each len(times) x n), or (None,) * 3; a reference
-    that is not finite there is a ValueError saying where."""
+    """(q_d, q'_d, q''_d) on ``times``, each (len(times), n), or (None,) * 3; ValueError where not finite."""
     if reference is None:
         return None, None, None
     try:
@@ -239,10 +228,7 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
     elif n_out is not None:
         raise ValueError(f"n_out must be None when t_eval is given (the output times), got n_out={n_out!r}")
     else:
-        t_eval = np.array(vector("t_eval", t_eval))
-        if t_eval.size and t_final < t_eval[-1] <= t_final + 4 * np.spacing(t_final):
-            t_eval[-1] = t_final  # a grid such as np.arange that ends a rounding error beyond t_final
-        t_eval = time_grid("t_eval", t_eval, t_final, MAX_POINTS)
+        t_eval = np.array(time_grid("t_eval", t_eval, t_final, MAX_POINTS))
     if method is None:
         method = "DOP853" if getattr(controller, "bounds", None) is not None else "odeint"
     elif not isinstance(method, str) or method not in METHODS:
@@ -254,8 +240,8 @@ def _solver_arguments(t_final, n_out, t_eval, method, rtol, atol, max_step, cont
 
 
 def _integrate(watch, method, x0, t_eval, t_final, rtol, atol, max_step, projected):
-    """(t, X, nfev, switches) on t_eval, or a :class:`Stop`. ``projected = (z_start, bounds)``
-    projects x[z_start:] (:func:`armlib.sim.events.solve_projected`, which lists the switches)."""
+    """(t, X, nfev, switches) on t_eval, or a :class:`Stop`; ``projected = (z_start, bounds)`` projects
+    x[z_start:] (:func:`armlib.sim.events.solve_projected`)."""
     switches = None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ODEintWarning)  # its message becomes the SimulationError
@@ -286,8 +272,7 @@ def _odeint(watch, x0, t_eval, rtol, atol, max_step):
     message = info["message"]
     if message != "Integration successful.":
         if message.startswith("Excess work done"):
-            # LSODA leaves the state it reached in the row it failed on
-            # (tcur[j] is the time reached towards grid[j + 1]; rows after the failure are garbage)
+            # LSODA leaves the state it reached (at tcur[j], towards grid[j + 1]) in the row it failed on
             j = int(np.argmin(info["tcur"] >= grid[1:]))
             message = f"LSODA: more than {MXSTEP} steps between two output times (a stiff loop?)"
             raise watch.stop("solver", message, float(info["tcur"][j]), X[j + 1])
@@ -309,9 +294,9 @@ def _check_fused(loop, pieces, reference, x0, t_final):
         if reference is not None and not np.allclose(np.concatenate(reference_code(reference)(t)),
                                                      np.concatenate(reference(t)), rtol=1e-9, atol=1e-12):
             which = "the reference (q_d and its call)"
-        elif not (np.allclose(loop.tau(np.array([t]), x[None, :])[0], pieces.torque(t, x), rtol=1e-9, atol=1e-9)
-                  and np.allclose(a[2 * n:], b[2 * n:], rtol=1e-9, atol=1e-9)):
+        elif not (np.allclose(loop.tau(np.array([t]), x[None, :])[0], pieces.torque(t, x), rtol=1e-9,
+                              atol=1e-9) and np.allclose(a[2 * n:], b[2 * n:], rtol=1e-9, atol=1e-9)):
             which = "the controller (symbolic_law and its call)"
-        raise SimulationError(0.0, t_final, f"the fused code disagrees with the generic loop at t = {t:.6g} s "
-                              f"in {which}: {a} against {b}; pass fused=False to run the generic loop",
-                              "self-check", x[:n], x[n:2 * n])
+        raise SimulationError(0.0, t_final, f"the fused code disagrees with the generic loop at "
+                              f"t = {t:.6g} s in {which}: {a} against {b}; pass fused=False to run the "
+                              "generic loop", "self-check", x[:n], x[n:2 * n])
