@@ -1,10 +1,9 @@
 """The projection's switching located as solver events (Problem 4, eq:p4-projection).
 
-Between switches each estimate component is *free* (a^'_i = u_i) or *held* on its bound (a^'_i = 0),
-so the solver integrates only smooth right-hand sides. A free component reaching its bound is stopped;
-a held one is released when u_i points back in. Both are checked at step ends, output times and (held)
-stages that see u_i inward, and located by ``brentq`` on the dense output after probing the interval
-for the first sign change; one that starts and ends between two checks can go unseen.
+Between switches each estimate component is *free* (a^'_i = u_i) or *held* on its bound (a^'_i = 0).
+A free one reaching its bound is stopped, a held one released when u_i points back in: checked at step
+ends, output times and stages, located by ``brentq`` on the dense output (a sign change that starts
+and ends between two checks can go unseen).
 """
 
 from __future__ import annotations

@@ -65,17 +65,14 @@ def not_fusable(plant, controller, reference, whole: bool) -> str | None:
 
 
 def _build(plant, controller, reference, whole):
-    n = controller.n
     if whole:
         fwd, (qs, dqs, taus), plant_par, _ = plant.symbolic_forward()
         q, dq = sp.Matrix(qs), sp.Matrix(dqs)
     else:
-        q, dq, plant_par = vector_symbols("q", n), vector_symbols("dq", n), ()
+        q, dq, plant_par = vector_symbols("q", controller.n), vector_symbols("dq", controller.n), ()
     ref = None if reference is None else (reference.q_d, reference.dq_d, reference.ddq_d)
     tau, dz, z, inputs = controller.symbolic_law(q, dq, ref)
-    rhs = [*tau, *dz]
-    if whole:
-        rhs = [*dq, *fwd.xreplace(dict(zip(taus, tau))), *dz]
+    rhs = [*dq, *fwd.xreplace(dict(zip(taus, tau))), *dz] if whole else [*tau, *dz]
     return [t_sym, *q, *dq, *z], [*inputs, *plant_par], rhs, list(tau)
 
 
