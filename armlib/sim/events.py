@@ -165,11 +165,9 @@ def solve_projected(fun, t_span, y0, z_start: int, bounds, *, t_eval, method: st
 
 
 def _first_event(dense, nominal, zi, lower, upper, held_lo, held_hi, t_old, checks, A, U):
-    """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None.
-
-    ``dense()`` is the step's interpolant; ``A``, ``U`` the estimate and the nominal update at ``checks``
-    (``U`` only at the end when none is held). The switch lies before the first check that shows it.
-    """
+    """The earliest switch in the step (t_old, checks[-1]] as (t, i, kind, bound), or None: before the
+    first check that shows it. ``dense()`` is the step's interpolant; ``A``, ``U`` the estimate and the
+    nominal update at ``checks`` (``U`` only at the end when none is held)."""
     found = []
     held = held_lo | held_hi
 
@@ -206,10 +204,8 @@ def _first_event(dense, nominal, zi, lower, upper, held_lo, held_hi, t_old, chec
 
 def _first_root(g, left, right, xtol=4 * _EPS):
     """The first time in [left, right] at which g turns negative (g >= 0 at ``left`` up to rounding,
-    g < 0 at the check ``right``). g is probed at _PROBES points so that the first sign change is taken;
-    zero at ``left`` and negative at the first probe, the probes zoom in (_LEVELS times) before ``left``
-    is taken; ``right`` when no probe is negative (g(right) differs from the check by rounding).
-    """
+    < 0 at the check ``right``): the first of _PROBES probes that is negative, zooming in _LEVELS times
+    towards a zero ``left``; ``right`` when no probe is (g(right) differs from the check by rounding)."""
     g_left = max(g(left), 0.0)
     hi = right
     for _ in range(_LEVELS):

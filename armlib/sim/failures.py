@@ -101,8 +101,7 @@ class Watch:
 
 
 def report(stop, t_final, method, ref_at, x0, n) -> SimulationError:
-    """The SimulationError for a stopped run: the time reached, the size of the state there,
-    whether it blew up, and why the run stopped. ``ref_at(t)`` is the reference (or None)."""
+    """The SimulationError for a stopped run (time, state size, blow-up, why); ``ref_at(t)`` the reference."""
     t_ok = 0.0 if stop.t is None else min(stop.t, t_final)
     x_ok = x0 if stop.x is None or not np.all(np.isfinite(stop.x)) else stop.x
     q, dq = x_ok[:n], x_ok[n:2 * n]

@@ -64,10 +64,9 @@ class GenericLoop:
     The optional symbolic form :mod:`armlib.sim.fused` generates one right-hand side from:
     the plant's ``symbolic_forward() -> (q'' expr, (q, dq, tau) symbols, parameter symbols, values)``;
     the controller's ``symbolic_key`` (what the code depends on besides the values), ``symbolic_law(q,
-    dq, ref) -> (tau, dz, z, inputs)`` on sympy symbols, ``symbolic_values()`` (the numbers ``inputs``
-    stand for) and ``symbolic_parts()``, (label, piece, symbolic method, numeric methods it stands for)
-    of it and its own pieces; the reference's sympy ``q_d``, ``dq_d``, ``ddq_d`` in
-    ``armlib.models.trajectory.t``.
+    dq, ref) -> (tau, dz, z, inputs)``, ``symbolic_values()`` (the numbers ``inputs`` stand for) and
+    ``symbolic_parts()`` ((label, piece, symbolic method, numeric methods it stands for) of it and its
+    pieces); the reference's sympy ``q_d``, ``dq_d``, ``ddq_d`` in ``armlib.models.trajectory.t``.
     """
 
     def __init__(self, n, nz, plant, controller, ref_at, disturbance, limit):

@@ -33,9 +33,8 @@ MXSTEP = 50000
 
 @dataclass
 class SimResult:
-    """Trajectories on the output grid (time along axis 0), the pieces, and ``loop``: which ran
-    ("fused", "generic", "sampled"); ``extra`` holds "fused", "why_generic", "method", and the
-    "switches" of a projected run or the "sensor" of a sampled one."""
+    """Trajectories on the output grid (time along axis 0), the pieces, ``loop`` ("fused", "generic",
+    "sampled"); ``extra``: "fused", "why_generic", "method", and "switches" or "sensor"."""
 
     t: np.ndarray
     q: np.ndarray
@@ -281,8 +280,7 @@ def _odeint(watch, x0, t_eval, rtol, atol, max_step):
 
 
 def _check_fused(loop, pieces, reference, x0, t_final):
-    """The fused right-hand side must equal the generic loop at three states, or a SimulationError
-    names the piece whose symbolic form disagrees with its numeric one."""
+    """A SimulationError naming the disagreeing piece unless fused and generic loops agree at three states."""
     rng, n = np.random.default_rng(0), pieces.n
     for t in (0.0, 0.37 * t_final, 0.81 * t_final):
         x = x0 if t == 0.0 else x0 + 0.1 * rng.standard_normal(x0.shape)
