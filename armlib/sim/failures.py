@@ -1,10 +1,7 @@
 """How a simulation fails: the right-hand side as the solver sees it, and the error that says why.
 
-:class:`Watch` wraps the loop's right-hand side: it counts evaluations against the work cap,
-keeps the last time at which the derivative was finite, and turns an arithmetic error or a
-non-finite derivative into a :class:`Stop`. :func:`report` turns a Stop into the
-:class:`SimulationError` the caller sees: the time reached, the size of the state there,
-whether it blew up (:data:`BLOW_UP`), and why.
+:class:`Watch` wraps the right-hand side (work cap, last finite time, errors into a :class:`Stop`);
+:func:`report` turns a Stop into the :class:`SimulationError` the caller sees.
 """
 
 from __future__ import annotations
@@ -25,11 +22,9 @@ LARGE_REFERENCE = (1e1, 1e3)
 class SimulationError(RuntimeError):
     """The solver did not reach t_final, or the fused code failed its check: says where and why.
 
-    Attributes: ``t_reached``, the last time at which the right-hand side was finite; ``q``,
-    ``dq``, the state where the run stopped; ``reason``, one of ``"blow-up"`` (the state left
-    any sensible range, :data:`BLOW_UP`), ``"non-finite"`` (a piece returned NaN or inf, or
-    raised an arithmetic error), ``"max_nfev"`` or ``"max_seconds"`` (the work cap),
-    ``"solver"`` (the solver gave up) and ``"self-check"`` (fused and generic loops disagree).
+    Attributes: ``t_reached`` (the last time the right-hand side was finite), ``q``, ``dq`` (the state
+    there), ``reason``: ``"blow-up"`` (:data:`BLOW_UP`), ``"non-finite"`` (NaN, inf or an arithmetic
+    error), ``"max_nfev"``, ``"max_seconds"``, ``"solver"`` or ``"self-check"`` (fused and generic differ).
     """
 
     def __init__(self, t_reached: float, t_final: float, message: str, reason: str = "solver",
@@ -54,11 +49,9 @@ class Stop(Exception):
 
 
 class Watch:
-    """The right-hand side ``f`` as the solver sees it: ``rhs(t, x)``, with the work cap.
-
-    Counts evaluations (``max_nfev``; the clock, ``max_seconds``, every thousand), raises a
-    :class:`Stop` on an arithmetic error or a non-finite derivative (``bad(t, x, d)`` then
-    says which piece, or None), and keeps ``t_good``, the last time whose derivative was finite.
+    """The right-hand side ``f`` as the solver sees it, ``rhs(t, x)``: counts evaluations against
+    ``max_nfev`` (the clock every thousand), raises a :class:`Stop` on an arithmetic error or a
+    non-finite derivative (``bad(t, x)`` says which piece), keeps ``t_good``, the last finite time.
     """
 
     CHECK_EVERY = 1000
@@ -103,12 +96,12 @@ class Watch:
         """A Stop at the state x (copied: odeint lends its own buffer) at time t (``at_t``: an
         evaluation that raised, or the work cap), else at the last time the derivative was finite."""
         x = None if x is None else np.array(x, dtype=float)
-        return Stop(reason, detail, t if (at_t or reason != "non-finite") and t is not None else self.t_good, x)
+        at = t if (at_t or reason != "non-finite") and t is not None else self.t_good
+        return Stop(reason, detail, at, x)
 
 
 def report(stop, t_final, method, ref_at, x0, n) -> SimulationError:
-    """The SimulationError for a stopped run: the time reached, the size of the state there,
-    whether it blew up, and why the run stopped. ``ref_at(t)`` is the reference (or None)."""
+    """The SimulationError for a stopped run (time, state size, blow-up, why); ``ref_at(t)`` the reference."""
     t_ok = 0.0 if stop.t is None else min(stop.t, t_final)
     x_ok = x0 if stop.x is None or not np.all(np.isfinite(stop.x)) else stop.x
     q, dq = x_ok[:n], x_ok[n:2 * n]

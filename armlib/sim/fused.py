@@ -1,11 +1,9 @@
-"""Fused closed-loop right-hand sides, generated from the pieces' symbolic forms.
+"""Fused closed-loop right-hand sides, generated from the pieces' symbolic forms (:mod:`.protocol`).
 
-The controller's law runs once on sympy symbols (the same lines that run on numbers), with
-the plant's symbolic forward dynamics and the reference's expressions, and ``lambdify`` makes
-one scalar function with shared subexpressions. The values (gains, plant parameters) are
-arguments, so a new gain reuses the code; those exactly zero are substituted before code
-generation (the code is cached per pattern of zeros). Without a symbolic plant, only the
-controller is fused, and the plant's own ``forward`` gives q''. See :mod:`armlib.sim.protocol`.
+The law runs once on sympy symbols with the plant's symbolic forward dynamics and the reference, and
+``lambdify`` makes one function with shared subexpressions. The values (gains, plant parameters) are
+arguments; those exactly zero are substituted (code cached per pattern of zeros). Without a symbolic
+plant only the controller is fused, and the plant's ``forward`` gives q''.
 """
 
 from __future__ import annotations
@@ -26,10 +24,8 @@ _CACHE: dict = {}
 
 @dataclass(frozen=True)
 class FusedLoop:
-    """A compiled closed loop: ``rhs(t, x)`` and ``tau(t_grid, X)`` with its values bound.
-
-    ``plant`` is None when q'' is part of the generated code, else the plant whose
-    ``forward`` turns the generated torque into q''."""
+    """A compiled closed loop: ``rhs(t, x)`` and ``tau(t_grid, X)`` with its values bound; ``plant``,
+    if not None, turns the generated torque into q'' (its ``forward``)."""
 
     f_rhs: object
     f_tau: object
@@ -69,17 +65,14 @@ def not_fusable(plant, controller, reference, whole: bool) -> str | None:
 
 
 def _build(plant, controller, reference, whole):
-    n = controller.n
     if whole:
         fwd, (qs, dqs, taus), plant_par, _ = plant.symbolic_forward()
         q, dq = sp.Matrix(qs), sp.Matrix(dqs)
     else:
-        q, dq, plant_par = vector_symbols("q", n), vector_symbols("dq", n), ()
+        q, dq, plant_par = vector_symbols("q", controller.n), vector_symbols("dq", controller.n), ()
     ref = None if reference is None else (reference.q_d, reference.dq_d, reference.ddq_d)
     tau, dz, z, inputs = controller.symbolic_law(q, dq, ref)
-    rhs = [*tau, *dz]
-    if whole:
-        rhs = [*dq, *fwd.xreplace(dict(zip(taus, tau))), *dz]
+    rhs = [*dq, *fwd.xreplace(dict(zip(taus, tau))), *dz] if whole else [*tau, *dz]
     return [t_sym, *q, *dq, *z], [*inputs, *plant_par], rhs, list(tau)
 
 
@@ -116,7 +109,8 @@ def compile_closed_loop(plant, controller, reference):
     if (key, mask) not in _CACHE:
         _CACHE[key, mask] = _generate(built, mask)
     f_rhs, f_tau = _CACHE[key, mask]
-    return FusedLoop(f_rhs, f_tau, tuple(v for v in values if v != 0.0), plant.n, None if whole else plant), None
+    kept = tuple(v for v in values if v != 0.0)
+    return FusedLoop(f_rhs, f_tau, kept, plant.n, None if whole else plant), None
 
 
 def reference_code(reference):
