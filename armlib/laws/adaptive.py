@@ -3,8 +3,6 @@
 Each law is written once, in ``_law``, on numbers and on sympy symbols (:mod:`armlib.sim.protocol`).
 """
 
-from __future__ import annotations
-
 import numpy as np
 import sympy as sp
 

@@ -8,8 +8,6 @@ with x~ = x(q) - x_d and N^T = H n n^T / (n^T H n) projecting onto the self-moti
 of a four-link arm (Khatib 1987). :func:`two_spring_law` runs on real, complex or sympy values.
 """
 
-from __future__ import annotations
-
 import dataclasses
 from functools import lru_cache, partialmethod
 

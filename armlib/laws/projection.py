@@ -5,8 +5,6 @@ a bound and ``u`` points out; with ``P`` diagonal, ``a~^T P^-1 (project(u) - u) 
 true ``a`` in the set, all the Lyapunov argument needs.
 """
 
-from __future__ import annotations
-
 import numpy as np
 
 from .._checks import positive_scalar, real_array

@@ -5,8 +5,6 @@ A ``GainPanel`` renders a frame per combination of slider positions (``combinati
 ``encode``), which ``book/_static/armlib_frames.js`` swaps. No ipywidgets or matplotlib here.
 """
 
-from __future__ import annotations
-
 import base64
 import html
 import io

@@ -2,8 +2,6 @@
 quotes as ``{glue:text}`key:.2e``` (from another page ``{glue:text}`../notebooks/pN.ipynb::key:fmt```).
 """
 
-from __future__ import annotations
-
 from .. import _checks
 
 __all__ = ["glue_num"]

@@ -4,8 +4,6 @@ Limits are fixed from ``redraw`` at both ends of every slider; a move blits the 
 saved background, and only data leaving the limits draws all, wider. The book shows its ``frames``.
 """
 
-from __future__ import annotations
-
 import contextlib
 import html
 import io

@@ -6,8 +6,6 @@ ends, output times and stages, located by ``brentq`` on the dense output (a sign
 and ends between two checks can go unseen).
 """
 
-from __future__ import annotations
-
 import functools
 from dataclasses import dataclass
 

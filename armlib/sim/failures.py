@@ -4,8 +4,6 @@
 :func:`report` turns a Stop into the :class:`SimulationError` the caller sees.
 """
 
-from __future__ import annotations
-
 import math
 import time
 

@@ -6,8 +6,6 @@ arguments; those exactly zero are substituted (code cached per pattern of zeros)
 plant only the controller is fused, and the plant's ``forward`` gives q''.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np

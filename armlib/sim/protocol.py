@@ -1,8 +1,6 @@
 """The protocol between :func:`armlib.sim.simulate` and a loop's pieces (:class:`GenericLoop`, which
 calls them one by one; :func:`overridden`: when a symbolic form may stand for a piece)."""
 
-from __future__ import annotations
-
 import contextlib
 
 import numpy as np

@@ -4,8 +4,6 @@
 ``simulate(..., sensor=Sensor(...))`` runs the controller as a digital one (:func:`run_sampled`).
 """
 
-from __future__ import annotations
-
 import math
 
 import numpy as np

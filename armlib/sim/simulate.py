@@ -4,8 +4,6 @@ The pieces follow :mod:`armlib.sim.protocol`; when each has a symbolic form and 
 the right-hand side is the fused code of :mod:`armlib.sim.fused`, checked against the generic loop.
 """
 
-from __future__ import annotations
-
 import warnings
 from dataclasses import dataclass, field
 from functools import partial
