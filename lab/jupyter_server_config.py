@@ -5,8 +5,9 @@ Every notebook this server writes, autosaves included, is written without output
 registered by a subclass of the default contents manager (setting ``pre_save_hook``
 from a config file makes the server log a spurious warning). A quiet start: the
 lab's settings directory is lab/settings, whose overrides.json turns the news feed
-(and its consent toast) and the update check off in the page; the server fetches
-no news and checks for no update.
+(and its consent toast) and the update check off in the page, and lays every cell of a
+notebook out at once (windowing off), so a link to a heading lands on it; the server
+fetches no news and checks for no update.
 """
 
 import pathlib

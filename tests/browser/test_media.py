@@ -83,6 +83,7 @@ def measured(opened, report):
     out = {}
     for doc in PAGES:
         page, _ = opened(doc)
+        page.bring_to_front()   # a background tab's timers and frames are throttled
         page.set_viewport_size(PHONE)
         page.evaluate("() => window.scrollTo(0, 0)")
         try:
@@ -223,7 +224,9 @@ CONTENTS_JS = """async () => {
 
 @pytest.mark.parametrize("doc", [d for d in PAGES if d.startswith("notebooks/")])
 def test_contents_follow_the_section_in_view(opened, doc):
-    r = opened(doc)[0].evaluate(CONTENTS_JS)
+    page = opened(doc)[0]
+    page.bring_to_front()   # a background tab gets few animation frames: each scroll would wait for them
+    r = page.evaluate(CONTENTS_JS)
     assert r["tried"] >= 3 and not r["wrong"], f"{doc}: right-hand contents ({r['tried']} of {r['n']} tried):\n  " \
         + "\n  ".join(r["wrong"])
 
